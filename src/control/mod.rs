@@ -1,0 +1,1 @@
+//! Control laws: the four-stage sequencer and the baseline servo laws.

@@ -1,0 +1,1 @@
+//! The fast CPU front end: bit-exact with the reference, for high-frame-rate pipelines.

@@ -1,0 +1,1 @@
+//! The GPU front end: WGSL compute shaders through wgpu, bit-exact with the CPU reference.

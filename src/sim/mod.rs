@@ -1,0 +1,1 @@
+//! The closed-loop simulator: scenarios, renderer and the servo loop.

@@ -1,0 +1,20 @@
+//! The vision front end (thesis ch. 2 and 3.1): frame -> closing -> gain -> Otsu -> mask -> moments.
+//!
+//! Every stage lives in its own file and is the exact reference that the fast CPU path and the
+//! GPU shaders are checked against, bit for bit. Definitions: `REFERENCE.md` section 2.
+
+pub mod closing;
+pub mod error;
+pub mod gain;
+pub mod moments;
+pub mod otsu;
+pub mod pipeline;
+pub mod speckle;
+
+pub use closing::{close, dilate, disk_half_widths, erode};
+pub use error::VisionError;
+pub use gain::{GainTable, enhance};
+pub use moments::{CentralMoments, MAX_ORDER, RawMoments};
+pub use otsu::{Polarity, binarize, histogram, otsu_threshold};
+pub use pipeline::{FeatureExtractor, FrameResult, Params, ReferenceExtractor, Stages, preprocess};
+pub use speckle::open_mask;

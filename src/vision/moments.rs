@@ -1,0 +1,219 @@
+//! Exact image moments of a mask (thesis eq. 3.1, REFERENCE.md 3).
+//!
+//! Raw moments `m_pq = sum over object pixels of u^p v^q` (u = column, v = row) for every
+//! `p + q <= 6` are exact `u128` integers. Central moments are derived from them without
+//! cancellation: first shifted exactly (in `i128`) to the integer pixel nearest the centroid,
+//! then by the remaining sub-pixel offset in `f64`.
+
+use super::VisionError;
+use image::GrayImage;
+
+/// Highest moment order kept (`p + q <= MAX_ORDER`).
+pub const MAX_ORDER: usize = 6;
+
+const N: usize = MAX_ORDER + 1;
+
+/// Raw moments `m_pq` with `p + q <= 6`, exact. Entries with `p + q > 6` are 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RawMoments {
+    /// `m[p][q]`.
+    pub m: [[u128; N]; N],
+}
+
+/// Binomial coefficient table up to 6.
+const fn binom(n: usize, k: usize) -> u128 {
+    let mut r: u128 = 1;
+    let mut i = 0;
+    while i < k {
+        r = r * (n - i) as u128 / (i + 1) as u128;
+        i += 1;
+    }
+    r
+}
+
+impl RawMoments {
+    /// `m_pq` (0 when `p + q > 6`).
+    pub fn get(&self, p: usize, q: usize) -> u128 {
+        if p + q > MAX_ORDER { 0 } else { self.m[p][q] }
+    }
+
+    /// Number of object pixels, `m_00`.
+    pub fn area(&self) -> u64 {
+        self.m[0][0] as u64
+    }
+
+    /// Accumulates one row `v` from its power sums `s[p] = sum over object pixels u^p`.
+    pub fn add_row(&mut self, v: u64, s: &[u128; N]) {
+        let mut vq = [1u128; N];
+        for q in 1..N {
+            vq[q] = vq[q - 1] * u128::from(v);
+        }
+        for p in 0..N {
+            for q in 0..N - p {
+                self.m[p][q] += s[p] * vq[q];
+            }
+        }
+    }
+
+    /// Adds the moments of another region (disjoint pixels), e.g. another band of rows.
+    pub fn add(&mut self, other: &RawMoments) {
+        for p in 0..N {
+            for q in 0..N - p {
+                self.m[p][q] += other.m[p][q];
+            }
+        }
+    }
+
+    /// Moments about the integer origin `(a, b)`: `sum (u - a)^p (v - b)^q`, exact.
+    pub fn shifted(&self, a: i64, b: i64) -> [[i128; N]; N] {
+        let mut out = [[0i128; N]; N];
+        let pow = |x: i64, k: usize| -> i128 { (0..k).fold(1i128, |acc, _| acc * i128::from(x)) };
+        for p in 0..N {
+            for q in 0..N - p {
+                let mut acc = 0i128;
+                for k in 0..=p {
+                    for l in 0..=q {
+                        let c = (binom(p, k) * binom(q, l)) as i128;
+                        acc += c * self.m[k][l] as i128 * pow(-a, p - k) * pow(-b, q - l);
+                    }
+                }
+                out[p][q] = acc;
+            }
+        }
+        out
+    }
+
+    /// Central moments `mu_pq` for `p + q <= 6`; an empty mask has none.
+    pub fn central(&self) -> Result<CentralMoments, VisionError> {
+        let m00 = self.m[0][0];
+        if m00 == 0 {
+            return Err(VisionError::NoObject);
+        }
+        // Integer origin nearest the centroid (round half up), exact.
+        let a = ((2 * self.m[1][0] + m00) / (2 * m00)) as i64;
+        let b = ((2 * self.m[0][1] + m00) / (2 * m00)) as i64;
+        let s = self.shifted(a, b);
+        // Remaining offset of the centroid from (a, b), |d| <= 1/2.
+        let du = s[1][0] as f64 / m00 as f64;
+        let dv = s[0][1] as f64 / m00 as f64;
+        let mut mu = [[0f64; N]; N];
+        for p in 0..N {
+            for q in 0..N - p {
+                let mut acc = 0f64;
+                for k in 0..=p {
+                    for l in 0..=q {
+                        let c = (binom(p, k) * binom(q, l)) as f64;
+                        acc += c
+                            * s[k][l] as f64
+                            * (-du).powi((p - k) as i32)
+                            * (-dv).powi((q - l) as i32);
+                    }
+                }
+                mu[p][q] = acc;
+            }
+        }
+        mu[1][0] = 0.0;
+        mu[0][1] = 0.0;
+        Ok(CentralMoments {
+            mu,
+            centroid: (
+                self.m[1][0] as f64 / m00 as f64,
+                self.m[0][1] as f64 / m00 as f64,
+            ),
+            m00: m00 as f64,
+        })
+    }
+
+    /// Moments of a 0/nonzero mask (any nonzero pixel is object).
+    ///
+    /// ```
+    /// let mask = image::GrayImage::from_raw(3, 2, vec![0, 255, 255, 0, 0, 255]).unwrap();
+    /// let m = ibvs::vision::RawMoments::of_mask(&mask);
+    /// assert_eq!(m.get(0, 0), 3);
+    /// assert_eq!(m.get(1, 0), 1 + 2 + 2);
+    /// assert_eq!(m.get(0, 1), 1);
+    /// ```
+    pub fn of_mask(mask: &GrayImage) -> Self {
+        let w = mask.width() as usize;
+        let mut out = Self::default();
+        if w == 0 {
+            return out;
+        }
+        for (v, row) in mask.as_raw().chunks_exact(w).enumerate() {
+            let mut s = [0u128; N];
+            let mut any = false;
+            for (u, &px) in row.iter().enumerate() {
+                if px != 0 {
+                    any = true;
+                    let mut up = 1u128;
+                    for sp in s.iter_mut() {
+                        *sp += up;
+                        up *= u as u128;
+                    }
+                }
+            }
+            if any {
+                out.add_row(v as u64, &s);
+            }
+        }
+        out
+    }
+}
+
+/// Central moments `mu_pq` (pixels) of an object, with its centroid and area.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CentralMoments {
+    /// `mu[p][q]` for `p + q <= 6` (`mu_00 = m_00`, `mu_10 = mu_01 = 0`).
+    pub mu: [[f64; N]; N],
+    /// Centroid `(u_g, v_g)` in pixel coordinates.
+    pub centroid: (f64, f64),
+    /// Area `m_00`.
+    pub m00: f64,
+}
+
+impl CentralMoments {
+    /// `mu_pq` (0 when `p + q > 6`).
+    pub fn get(&self, p: usize, q: usize) -> f64 {
+        if p + q > MAX_ORDER {
+            0.0
+        } else {
+            self.mu[p][q]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rectangle_moments_are_exact() {
+        // Rectangle u in 2..=5, v in 1..=3 in a 8x6 mask.
+        let mut mask = GrayImage::new(8, 6);
+        for v in 1..=3 {
+            for u in 2..=5 {
+                mask.put_pixel(u, v, image::Luma([255]));
+            }
+        }
+        let m = RawMoments::of_mask(&mask);
+        let su = |p: u32| (2..=5u128).map(|u| u.pow(p)).sum::<u128>();
+        let sv = |q: u32| (1..=3u128).map(|v| v.pow(q)).sum::<u128>();
+        for p in 0..=6 {
+            for q in 0..=(6 - p) {
+                assert_eq!(m.get(p, q), su(p as u32) * sv(q as u32), "m{p}{q}");
+            }
+        }
+        let c = m.central().unwrap();
+        // mu20 of 4 columns 2..5 (centre 3.5) times 3 rows: 3 * (2.25+0.25+0.25+2.25) = 15.
+        assert!((c.get(2, 0) - 15.0).abs() < 1e-12);
+        assert!((c.get(0, 2) - 8.0).abs() < 1e-12); // 4 * (1 + 0 + 1)
+        assert!(c.get(1, 1).abs() < 1e-12);
+        assert!(c.get(3, 0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn empty_mask_has_no_central_moments() {
+        let m = RawMoments::of_mask(&GrayImage::new(4, 4));
+        assert_eq!(m.central(), Err(VisionError::NoObject));
+    }
+}

@@ -1,0 +1,134 @@
+//! The whole front end, stage by stage, and the interface every backend implements.
+
+use super::{
+    GainTable, Polarity, RawMoments, VisionError, binarize, close, histogram, open_mask,
+    otsu_threshold,
+};
+use image::GrayImage;
+
+/// Parameters of the front end (thesis ch. 2; defaults r = 10, rs = 2, dark object).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Radius of the closing disk (step 2).
+    pub radius: u32,
+    /// Radius of the speckle-removal disk (step 4); 0 disables it.
+    pub speckle_radius: u32,
+    /// Which side of the threshold is the object.
+    pub polarity: Polarity,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            radius: 10,
+            speckle_radius: 2,
+            polarity: Polarity::Dark,
+        }
+    }
+}
+
+/// Every intermediate image of the front end, for inspection and bit-exact comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stages {
+    /// `C = closing(I, disk(r))`.
+    pub closed: GrayImage,
+    /// `E`, the frame after the gain of eq. 2.7.
+    pub enhanced: GrayImage,
+    /// The Otsu mask before speckle removal (255 object).
+    pub binary: GrayImage,
+    /// The object mask after speckle removal (255 object).
+    pub mask: GrayImage,
+    /// The gain table (with the pixel sum and count).
+    pub gain: GainTable,
+    /// Otsu's threshold on `E`.
+    pub threshold: u8,
+}
+
+/// What a backend returns for one frame: enough to compute every feature.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameResult {
+    /// Sum of the input pixels (`S` of eq. 2.7).
+    pub sum: u64,
+    /// Otsu's threshold on the enhanced frame.
+    pub threshold: u8,
+    /// Exact raw moments of the final object mask (`m00` is the object's pixel count).
+    pub moments: RawMoments,
+}
+
+fn check_size(img: &GrayImage) -> Result<(), VisionError> {
+    if img.width() == 0 || img.height() == 0 {
+        return Err(VisionError::EmptyImage {
+            width: img.width(),
+            height: img.height(),
+        });
+    }
+    Ok(())
+}
+
+/// Runs every stage of the CPU reference on a frame.
+///
+/// ```
+/// use image::{GrayImage, Luma};
+/// let mut img = GrayImage::from_pixel(40, 30, Luma([200]));
+/// for v in 10..20 { for u in 10..25 { img.put_pixel(u, v, Luma([40])); } }
+/// // With r = 0 and rs = 0 the closing and the opening are the identity: the mask is the rectangle.
+/// let params = ibvs::vision::Params { radius: 0, speckle_radius: 0, ..Default::default() };
+/// let s = ibvs::vision::preprocess(&img, &params).unwrap();
+/// let m = ibvs::vision::RawMoments::of_mask(&s.mask);
+/// assert_eq!(m.area(), 150);
+/// ```
+pub fn preprocess(img: &GrayImage, params: &Params) -> Result<Stages, VisionError> {
+    check_size(img)?;
+    let gain = GainTable::of_image(img)?;
+    let closed = close(img, params.radius);
+    let enhanced = super::enhance(img, &closed, &gain);
+    let threshold = otsu_threshold(&histogram(&enhanced))?;
+    let binary = binarize(&enhanced, threshold, params.polarity);
+    let mask = open_mask(&binary, params.speckle_radius);
+    Ok(Stages {
+        closed,
+        enhanced,
+        binary,
+        mask,
+        gain,
+        threshold,
+    })
+}
+
+/// A front end that turns frames into threshold and moments. Implemented by the CPU reference,
+/// the fast CPU path and the GPU backend; all give identical results.
+pub trait FeatureExtractor {
+    /// A short name for logs (`"cpu-reference"`, `"cpu"`, `"gpu"`).
+    fn name(&self) -> &str;
+    /// Processes one frame.
+    fn extract(&mut self, frame: &GrayImage) -> Result<FrameResult, VisionError>;
+    /// Processes one frame and returns every intermediate image.
+    fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError>;
+}
+
+/// The plain CPU reference (slow, obviously correct).
+#[derive(Debug, Clone, Default)]
+pub struct ReferenceExtractor {
+    /// Front-end parameters.
+    pub params: Params,
+}
+
+impl FeatureExtractor for ReferenceExtractor {
+    fn name(&self) -> &str {
+        "cpu-reference"
+    }
+
+    fn extract(&mut self, frame: &GrayImage) -> Result<FrameResult, VisionError> {
+        let s = preprocess(frame, &self.params)?;
+        Ok(FrameResult {
+            sum: s.gain.sum,
+            threshold: s.threshold,
+            moments: RawMoments::of_mask(&s.mask),
+        })
+    }
+
+    fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError> {
+        preprocess(frame, &self.params)
+    }
+}
