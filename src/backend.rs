@@ -1,6 +1,8 @@
 //! Choosing the front end that processes frames: `--backend auto|cpu|gpu|reference`.
 
+use crate::gpu::{DEFAULT_BATCH, GpuContext, GpuError, GpuExtractor};
 use crate::vision::{FeatureExtractor, Params, ReferenceExtractor};
+use std::sync::Arc;
 
 /// Which implementation of the front end processes frames.
 #[derive(
@@ -36,16 +38,33 @@ pub struct Opened {
 }
 
 /// Opens a backend for the given front-end parameters.
+///
+/// `gpu` opens the adapter that `WGPU_BACKEND` / `WGPU_ADAPTER_NAME` select (or fails with the
+/// list of adapters found) and reports it in the notice; `auto` does the same but falls back to
+/// the CPU with a one-line notice.
 pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
     match kind {
-        BackendKind::Auto => Ok(Opened {
-            extractor: Box::new(ReferenceExtractor { params }),
-            notice: Some("no GPU backend in this build: using the CPU".into()),
-        }),
+        BackendKind::Auto => match open_gpu(params) {
+            Ok(opened) => Ok(opened),
+            Err(e) => Ok(Opened {
+                extractor: Box::new(ReferenceExtractor { params }),
+                notice: Some(format!("no usable GPU ({e}): using the CPU")),
+            }),
+        },
         BackendKind::Cpu | BackendKind::Reference => Ok(Opened {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: None,
         }),
-        BackendKind::Gpu => anyhow::bail!("the GPU backend is not available in this build"),
+        BackendKind::Gpu => Ok(open_gpu(params)?),
     }
+}
+
+fn open_gpu(params: Params) -> Result<Opened, GpuError> {
+    let ctx = GpuContext::from_env()?;
+    let notice = format!("GPU adapter: {}", ctx.describe());
+    let extractor = GpuExtractor::new(Arc::new(ctx), params, DEFAULT_BATCH)?;
+    Ok(Opened {
+        extractor: Box::new(extractor),
+        notice: Some(notice),
+    })
 }

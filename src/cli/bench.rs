@@ -1,10 +1,199 @@
-//! `ibvs bench`: benchmarks the front end on the CPU and the GPU.
+//! `ibvs bench`: per-stage and whole-pipeline timings of a front end, single-frame latency and
+//! batched throughput, on synthetic frames.
+
+use anyhow::Context;
+use ibvs::backend::{self, BackendKind};
+use ibvs::gpu::{GpuContext, GpuExtractor};
+use ibvs::vision::{
+    self, FeatureExtractor, GainTable, Params, binarize, close, enhance, histogram, open_mask,
+    otsu_threshold,
+};
+use image::{GrayImage, Luma};
+use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// Arguments of `ibvs bench`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Front end to measure.
+    #[arg(long, value_enum, default_value_t = BackendKind::Auto)]
+    backend: BackendKind,
+    /// Frame size `WxH`; repeat for several (default 640x480, 1920x1080 and 4096x3072).
+    #[arg(long = "size", value_parser = parse_size)]
+    sizes: Vec<(u32, u32)>,
+    /// Frames per measurement (latency samples and the batched run).
+    #[arg(long, default_value_t = 20)]
+    frames: usize,
+    /// Frames per GPU submission in the batched run.
+    #[arg(long, default_value_t = ibvs::gpu::DEFAULT_BATCH)]
+    batch: usize,
+    /// Prints JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size {s:?} is not WxH (e.g. 640x480)"))?;
+    let w: u32 = w.parse().map_err(|_| format!("width {w:?} in {s:?} is not a number"))?;
+    let h: u32 = h.parse().map_err(|_| format!("height {h:?} in {s:?} is not a number"))?;
+    if w == 0 || h == 0 {
+        return Err(format!("size {s:?} has no pixels"));
+    }
+    Ok((w, h))
+}
+
+/// One frame size's measurements.
+#[derive(Debug, serde::Serialize)]
+struct Report {
+    backend: String,
+    adapter: Option<String>,
+    width: u32,
+    height: u32,
+    frames: usize,
+    batch: usize,
+    /// Median per-stage milliseconds.
+    stages_ms: Vec<(String, f64)>,
+    /// Median single-frame latency (upload to moments), milliseconds.
+    latency_ms: f64,
+    /// Frames per second of one frame at a time.
+    latency_fps: f64,
+    /// Frames per second of the batched run.
+    batched_fps: f64,
+}
+
+/// A dark ellipse on an unevenly lit, noisy background: the thesis' kind of frame.
+fn frame(w: u32, h: u32, seed: u64) -> GrayImage {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (cx, cy) = (w as f64 * rng.gen_range(0.3..0.7), h as f64 * rng.gen_range(0.3..0.7));
+    let (ax, ay) = (w as f64 * 0.2, h as f64 * 0.15);
+    GrayImage::from_fn(w, h, |x, y| {
+        let (dx, dy) = ((x as f64 - cx) / ax, (y as f64 - cy) / ay);
+        let base = if dx * dx + dy * dy <= 1.0 { 40 } else { 150 + (60 * x / w) as i32 };
+        Luma([(base + rng.gen_range(-12..=12)).clamp(0, 255) as u8])
+    })
+}
+
+fn median(mut t: Vec<Duration>) -> Duration {
+    t.sort();
+    t[t.len() / 2]
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn time<T>(f: impl FnOnce() -> T) -> (T, Duration) {
+    let start = Instant::now();
+    let out = f();
+    (out, start.elapsed())
+}
+
+/// Per-stage times of the CPU reference (the stages of `vision::preprocess`).
+fn cpu_stages(img: &GrayImage, p: &Params, reps: usize) -> anyhow::Result<Vec<(String, f64)>> {
+    let mut rows: Vec<(String, Vec<Duration>)> = ["gain table", "closing", "gain", "histogram + otsu", "binarize", "speckle opening", "moments"]
+        .iter()
+        .map(|s| (s.to_string(), Vec::new()))
+        .collect();
+    for _ in 0..reps.max(1) {
+        let (gain, t0) = time(|| GainTable::of_image(img));
+        let gain = gain?;
+        let (closed, t1) = time(|| close(img, p.radius));
+        let (enh, t2) = time(|| enhance(img, &closed, &gain));
+        let (t, t3) = time(|| otsu_threshold(&histogram(&enh)));
+        let t = t?;
+        let (bin, t4) = time(|| binarize(&enh, t, p.polarity));
+        let (mask, t5) = time(|| open_mask(&bin, p.speckle_radius));
+        let (_, t6) = time(|| vision::RawMoments::of_mask(&mask));
+        for (row, d) in rows.iter_mut().zip([t0, t1, t2, t3, t4, t5, t6]) {
+            row.1.push(d);
+        }
+    }
+    Ok(rows.into_iter().map(|(n, t)| (n, ms(median(t)))).collect())
+}
 
 /// Runs `ibvs bench`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`ibvs bench` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.frames > 0, "--frames must be at least 1");
+    anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
+    let sizes = if args.sizes.is_empty() {
+        vec![(640, 480), (1920, 1080), (4096, 3072)]
+    } else {
+        args.sizes.clone()
+    };
+    let params = Params::default();
+    // The GPU is opened once; `auto` falls back like `backend::open`.
+    let gpu = match args.backend {
+        BackendKind::Gpu => Some(Arc::new(GpuContext::from_env().context("--backend gpu")?)),
+        BackendKind::Auto => match GpuContext::from_env() {
+            Ok(c) => Some(Arc::new(c)),
+            Err(e) => {
+                eprintln!("no usable GPU ({e}): using the CPU");
+                None
+            }
+        },
+        _ => None,
+    };
+    let mut reports = Vec::new();
+    for (w, h) in sizes {
+        let frames: Vec<GrayImage> = (0..args.frames as u64).map(|s| frame(w, h, s)).collect();
+        let (mut ex, adapter, stages_ms): (Box<dyn FeatureExtractor>, _, _) = match &gpu {
+            Some(ctx) => {
+                let mut g = GpuExtractor::new(ctx.clone(), params, args.batch)?;
+                let st = g.stage_times(&frames[0], 5.min(args.frames).max(1))?;
+                let st = st.into_iter().map(|(n, d)| (n.to_string(), ms(d))).collect();
+                (Box::new(g), Some(ctx.describe()), st)
+            }
+            None => {
+                let st = cpu_stages(&frames[0], &params, 3.min(args.frames))?;
+                (backend::open(args.backend, params)?.extractor, None, st)
+            }
+        };
+        // Warm-up (buffers for this size, caches), then one frame at a time.
+        ex.extract(&frames[0])?;
+        let lat: Vec<Duration> = frames
+            .iter()
+            .map(|f| time(|| ex.extract(f)).1)
+            .collect();
+        let latency = median(lat);
+        let (results, total) = time(|| ex.extract_batch(&frames));
+        for r in results {
+            r?;
+        }
+        reports.push(Report {
+            backend: ex.name().to_string(),
+            adapter,
+            width: w,
+            height: h,
+            frames: args.frames,
+            batch: args.batch,
+            stages_ms,
+            latency_ms: ms(latency),
+            latency_fps: 1.0 / latency.as_secs_f64(),
+            batched_fps: args.frames as f64 / total.as_secs_f64(),
+        });
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&reports)?);
+        return Ok(());
+    }
+    for r in &reports {
+        println!(
+            "{} {}x{}{}",
+            r.backend,
+            r.width,
+            r.height,
+            r.adapter.as_ref().map(|a| format!(" on {a}")).unwrap_or_default()
+        );
+        for (name, t) in &r.stages_ms {
+            println!("  {name:<22} {t:>10.3} ms");
+        }
+        println!(
+            "  single frame (upload to moments) {:.3} ms = {:.1} fps; batched ({} frames, batch {}) {:.1} fps",
+            r.latency_ms, r.latency_fps, r.frames, r.batch, r.batched_fps
+        );
+    }
+    Ok(())
 }

@@ -1,1 +1,26 @@
 //! The GPU front end: WGSL compute shaders through wgpu, bit-exact with the CPU reference.
+//!
+//! One shader per stage in `shaders/` and, next to each, the file here that dispatches it:
+//! [`layout`] (frame upload), [`morph`] (disk dilation/erosion, for the closing and the speckle
+//! opening), [`gain`] (eq. 2.7), [`histogram`], [`binarize`] and [`moments`] (eq. 3.1). Otsu's
+//! threshold (eq. 2.8/2.9) is chosen on the CPU from the GPU's histogram with
+//! [`crate::vision::otsu_threshold`], so the choice is the reference's by construction.
+//! The shaders use 32-bit integers only, so they also run where 64-bit shader integers do not.
+
+pub mod binarize;
+pub mod context;
+pub mod error;
+pub mod extractor;
+pub mod frame;
+pub mod gain;
+pub mod histogram;
+pub mod layout;
+pub mod moments;
+pub mod morph;
+pub mod params;
+
+pub use context::{GpuContext, describe_adapter};
+pub use error::GpuError;
+pub use extractor::{DEFAULT_BATCH, GpuExtractor};
+pub use frame::FrameDims;
+pub use params::Params;

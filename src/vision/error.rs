@@ -37,4 +37,7 @@ pub enum VisionError {
         /// Bytes given.
         got: usize,
     },
+    /// The backend (e.g. the GPU device) failed while processing the frame.
+    #[error("the backend failed: {0}")]
+    Backend(String),
 }

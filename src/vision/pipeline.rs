@@ -105,6 +105,10 @@ pub trait FeatureExtractor {
     fn extract(&mut self, frame: &GrayImage) -> Result<FrameResult, VisionError>;
     /// Processes one frame and returns every intermediate image.
     fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError>;
+    /// Processes several frames, in order; backends that batch work override it.
+    fn extract_batch(&mut self, frames: &[GrayImage]) -> Vec<Result<FrameResult, VisionError>> {
+        frames.iter().map(|f| self.extract(f)).collect()
+    }
 }
 
 /// The plain CPU reference (slow, obviously correct).

@@ -1,0 +1,42 @@
+// Frame layout: the upload is the frame's raw bytes (4 pixels per u32, rows back to back); the
+// other passes use rows padded to whole words, so a thread writes one word of one row.
+// Keep in sync with `src/gpu/params.rs` (`Params`): same fields, same order, all u32.
+struct Params {
+    width: u32,
+    height: u32,
+    // Words (4 pixels each) per row of the strided images.
+    stride: u32,
+    // Disk radius of the morphology pass that reads this copy of the struct.
+    radius: u32,
+    threshold: u32,
+    // 0: the object is dark (E <= t), 1: light (E > t).
+    polarity: u32,
+    // Workgroups of the sum and histogram passes (1024 words each).
+    groups: u32,
+    // Moment tiles (16x16 pixels) per row.
+    tiles_x: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+
+@group(0) @binding(1) var<storage, read> raw: array<u32>;
+@group(0) @binding(2) var<storage, read_write> dst: array<u32>;
+
+@compute @workgroup_size(16, 16)
+fn unpack(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let xw = gid.x;
+    let y = gid.y;
+    if xw >= params.stride || y >= params.height {
+        return;
+    }
+    var word = 0u;
+    for (var b = 0u; b < 4u; b++) {
+        let x = 4u * xw + b;
+        // Padding bytes stay 0 so the pixel sum can read whole words.
+        if x < params.width {
+            let j = y * params.width + x;
+            word |= ((raw[j / 4u] >> (8u * (j % 4u))) & 0xffu) << (8u * b);
+        }
+    }
+    dst[y * params.stride + xw] = word;
+}
