@@ -21,7 +21,11 @@ fn frame(w: u32, h: u32, seed: u64) -> GrayImage {
     let (ax, ay) = (w as f64 * 0.2, h as f64 * 0.15);
     GrayImage::from_fn(w, h, |x, y| {
         let (dx, dy) = ((x as f64 - cx) / ax, (y as f64 - cy) / ay);
-        let base = if dx * dx + dy * dy <= 1.0 { 40 } else { 150 + (60 * x / w) as i32 };
+        let base = if dx * dx + dy * dy <= 1.0 {
+            40
+        } else {
+            150 + (60 * x / w) as i32
+        };
         Luma([(base + rng.gen_range(-12..=12)).clamp(0, 255) as u8])
     })
 }
@@ -62,7 +66,9 @@ fn bench(c: &mut Criterion) {
         let mask = open_mask(&bin, p.speckle_radius);
         g.bench_function("closing", |b| b.iter(|| close(black_box(&img), p.radius)));
         g.bench_function("gain", |b| b.iter(|| enhance(&img, &closed, &gain)));
-        g.bench_function("histogram+otsu", |b| b.iter(|| otsu_threshold(&histogram(&enh))));
+        g.bench_function("histogram+otsu", |b| {
+            b.iter(|| otsu_threshold(&histogram(&enh)))
+        });
         g.bench_function("binarize", |b| b.iter(|| binarize(&enh, t, p.polarity)));
         g.bench_function("speckle", |b| b.iter(|| open_mask(&bin, p.speckle_radius)));
         g.bench_function("moments", |b| b.iter(|| vision::RawMoments::of_mask(&mask)));
@@ -73,7 +79,9 @@ fn bench(c: &mut Criterion) {
         g.throughput(Throughput::Elements(1));
         let mut reference = vision::ReferenceExtractor { params: p };
         g.bench_function("reference", |b| b.iter(|| reference.extract(&img)));
-        let mut cpu = backend::open(BackendKind::Cpu, p).expect("cpu backend").extractor;
+        let mut cpu = backend::open(BackendKind::Cpu, p)
+            .expect("cpu backend")
+            .extractor;
         g.bench_function(BenchmarkId::new("cpu", cpu.name().to_string()), |b| {
             b.iter(|| cpu.extract(&img))
         });

@@ -143,7 +143,9 @@ fn scene(w: u32, h: u32, seed: u64, d: Disturbance) -> GrayImage {
                     }
                 }
                 Disturbance::Dark => v = v * 3 / 10,
-                Disturbance::Uneven => v = v * (40 + 60 * x as i32 / w as i32) / 100 + 20 * y as i32 / h as i32,
+                Disturbance::Uneven => {
+                    v = v * (40 + 60 * x as i32 / w as i32) / 100 + 20 * y as i32 / h as i32
+                }
                 Disturbance::Occlusion => {
                     if x >= occ.0 && x < occ.0 + occ.2 && y >= occ.1 && y < occ.1 + occ.3 {
                         v = bg + 20;
@@ -161,7 +163,11 @@ fn params(radius: u32, speckle_radius: u32, light: bool) -> Params {
     Params {
         radius,
         speckle_radius,
-        polarity: if light { Polarity::Light } else { Polarity::Dark },
+        polarity: if light {
+            Polarity::Light
+        } else {
+            Polarity::Dark
+        },
     }
 }
 
@@ -198,16 +204,35 @@ fn every_disturbance_matches_at_vga() {
 #[test]
 fn degenerate_and_extreme_sizes_match() {
     let Some(ctx) = gpu() else { return };
-    for (w, h) in [(1, 1), (2, 1), (1, 2), (3, 5), (4096, 1), (1, 4096), (65, 17), (63, 15)] {
+    for (w, h) in [
+        (1, 1),
+        (2, 1),
+        (1, 2),
+        (3, 5),
+        (4096, 1),
+        (1, 4096),
+        (65, 17),
+        (63, 15),
+    ] {
         for (k, d) in [Disturbance::None, Disturbance::Noise].iter().enumerate() {
             let frame = scene(w, h, 7 + k as u64, *d);
-            assert_same(&ctx, params(3, 1, false), &frame, &format!("size-{w}x{h}-{d:?}"));
+            assert_same(
+                &ctx,
+                params(3, 1, false),
+                &frame,
+                &format!("size-{w}x{h}-{d:?}"),
+            );
         }
     }
     // All black: the gain of eq. 2.7 is undefined on both.
     assert_same(&ctx, Params::default(), &GrayImage::new(33, 7), "all-black");
     // One gray level: Otsu has no threshold on both.
-    assert_same(&ctx, Params::default(), &GrayImage::from_pixel(9, 9, Luma([77])), "flat");
+    assert_same(
+        &ctx,
+        Params::default(),
+        &GrayImage::from_pixel(9, 9, Luma([77])),
+        "flat",
+    );
 }
 
 #[test]
@@ -224,7 +249,14 @@ fn batches_match_frame_by_frame() {
     let Some(ctx) = gpu() else { return };
     let p = Params::default();
     let mut frames: Vec<GrayImage> = (0..7)
-        .map(|i| scene(96, 64, 50 + i, DISTURBANCES[i as usize % DISTURBANCES.len()]))
+        .map(|i| {
+            scene(
+                96,
+                64,
+                50 + i,
+                DISTURBANCES[i as usize % DISTURBANCES.len()],
+            )
+        })
         .collect();
     frames.insert(3, GrayImage::new(96, 64));
     frames.insert(5, GrayImage::new(0, 0));

@@ -67,7 +67,8 @@ fn shaders_use_32_bit_integers_only() {
     for (name, source) in SHADERS {
         let module = parse(name, source);
         for (_, ty) in module.types.iter() {
-            if let naga::TypeInner::Scalar(s) | naga::TypeInner::Vector { scalar: s, .. } = ty.inner {
+            if let naga::TypeInner::Scalar(s) | naga::TypeInner::Vector { scalar: s, .. } = ty.inner
+            {
                 assert!(s.width <= 4, "{name}: 64-bit type {:?}", ty.name);
             }
         }

@@ -37,8 +37,12 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} is not WxH (e.g. 640x480)"))?;
-    let w: u32 = w.parse().map_err(|_| format!("width {w:?} in {s:?} is not a number"))?;
-    let h: u32 = h.parse().map_err(|_| format!("height {h:?} in {s:?} is not a number"))?;
+    let w: u32 = w
+        .parse()
+        .map_err(|_| format!("width {w:?} in {s:?} is not a number"))?;
+    let h: u32 = h
+        .parse()
+        .map_err(|_| format!("height {h:?} in {s:?} is not a number"))?;
     if w == 0 || h == 0 {
         return Err(format!("size {s:?} has no pixels"));
     }
@@ -67,11 +71,18 @@ struct Report {
 /// A dark ellipse on an unevenly lit, noisy background: the thesis' kind of frame.
 fn frame(w: u32, h: u32, seed: u64) -> GrayImage {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let (cx, cy) = (w as f64 * rng.gen_range(0.3..0.7), h as f64 * rng.gen_range(0.3..0.7));
+    let (cx, cy) = (
+        w as f64 * rng.gen_range(0.3..0.7),
+        h as f64 * rng.gen_range(0.3..0.7),
+    );
     let (ax, ay) = (w as f64 * 0.2, h as f64 * 0.15);
     GrayImage::from_fn(w, h, |x, y| {
         let (dx, dy) = ((x as f64 - cx) / ax, (y as f64 - cy) / ay);
-        let base = if dx * dx + dy * dy <= 1.0 { 40 } else { 150 + (60 * x / w) as i32 };
+        let base = if dx * dx + dy * dy <= 1.0 {
+            40
+        } else {
+            150 + (60 * x / w) as i32
+        };
         Luma([(base + rng.gen_range(-12..=12)).clamp(0, 255) as u8])
     })
 }
@@ -93,10 +104,18 @@ fn time<T>(f: impl FnOnce() -> T) -> (T, Duration) {
 
 /// Per-stage times of the CPU reference (the stages of `vision::preprocess`).
 fn cpu_stages(img: &GrayImage, p: &Params, reps: usize) -> anyhow::Result<Vec<(String, f64)>> {
-    let mut rows: Vec<(String, Vec<Duration>)> = ["gain table", "closing", "gain", "histogram + otsu", "binarize", "speckle opening", "moments"]
-        .iter()
-        .map(|s| (s.to_string(), Vec::new()))
-        .collect();
+    let mut rows: Vec<(String, Vec<Duration>)> = [
+        "gain table",
+        "closing",
+        "gain",
+        "histogram + otsu",
+        "binarize",
+        "speckle opening",
+        "moments",
+    ]
+    .iter()
+    .map(|s| (s.to_string(), Vec::new()))
+    .collect();
     for _ in 0..reps.max(1) {
         let (gain, t0) = time(|| GainTable::of_image(img));
         let gain = gain?;
@@ -143,7 +162,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Some(ctx) => {
                 let mut g = GpuExtractor::new(ctx.clone(), params, args.batch)?;
                 let st = g.stage_times(&frames[0], 5.min(args.frames).max(1))?;
-                let st = st.into_iter().map(|(n, d)| (n.to_string(), ms(d))).collect();
+                let st = st
+                    .into_iter()
+                    .map(|(n, d)| (n.to_string(), ms(d)))
+                    .collect();
                 (Box::new(g), Some(ctx.describe()), st)
             }
             None => {
@@ -153,10 +175,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         // Warm-up (buffers for this size, caches), then one frame at a time.
         ex.extract(&frames[0])?;
-        let lat: Vec<Duration> = frames
-            .iter()
-            .map(|f| time(|| ex.extract(f)).1)
-            .collect();
+        let lat: Vec<Duration> = frames.iter().map(|f| time(|| ex.extract(f)).1).collect();
         let latency = median(lat);
         let (results, total) = time(|| ex.extract_batch(&frames));
         for r in results {
@@ -185,7 +204,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.backend,
             r.width,
             r.height,
-            r.adapter.as_ref().map(|a| format!(" on {a}")).unwrap_or_default()
+            r.adapter
+                .as_ref()
+                .map(|a| format!(" on {a}"))
+                .unwrap_or_default()
         );
         for (name, t) in &r.stages_ms {
             println!("  {name:<22} {t:>10.3} ms");

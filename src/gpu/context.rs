@@ -26,7 +26,9 @@ pub struct GpuContext {
 
 impl std::fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GpuContext").field("info", &self.info).finish()
+        f.debug_struct("GpuContext")
+            .field("info", &self.info)
+            .finish()
     }
 }
 
@@ -83,12 +85,36 @@ fn missing(adapter: &wgpu::Adapter) -> Option<String> {
     }
     let l = adapter.limits();
     let needs = [
-        ("max_compute_invocations_per_workgroup", l.max_compute_invocations_per_workgroup, 256),
-        ("max_compute_workgroup_size_x", l.max_compute_workgroup_size_x, 256),
-        ("max_compute_workgroup_size_y", l.max_compute_workgroup_size_y, 16),
-        ("max_compute_workgroup_storage_size", l.max_compute_workgroup_storage_size, WORKGROUP_STORAGE),
-        ("max_storage_buffers_per_shader_stage", l.max_storage_buffers_per_shader_stage, 4),
-        ("max_uniform_buffers_per_shader_stage", l.max_uniform_buffers_per_shader_stage, 1),
+        (
+            "max_compute_invocations_per_workgroup",
+            l.max_compute_invocations_per_workgroup,
+            256,
+        ),
+        (
+            "max_compute_workgroup_size_x",
+            l.max_compute_workgroup_size_x,
+            256,
+        ),
+        (
+            "max_compute_workgroup_size_y",
+            l.max_compute_workgroup_size_y,
+            16,
+        ),
+        (
+            "max_compute_workgroup_storage_size",
+            l.max_compute_workgroup_storage_size,
+            WORKGROUP_STORAGE,
+        ),
+        (
+            "max_storage_buffers_per_shader_stage",
+            l.max_storage_buffers_per_shader_stage,
+            4,
+        ),
+        (
+            "max_uniform_buffers_per_shader_stage",
+            l.max_uniform_buffers_per_shader_stage,
+            1,
+        ),
     ];
     needs
         .iter()

@@ -71,7 +71,9 @@ fn check_mapped(flag: &MapFlag) -> Result<(), VisionError> {
     match flag.lock().map_err(backend)?.take() {
         Some(Ok(())) => Ok(()),
         Some(Err(e)) => Err(backend(GpuError::Readback(e.to_string()))),
-        None => Err(backend(GpuError::Readback("the buffer was not mapped".into()))),
+        None => Err(backend(GpuError::Readback(
+            "the buffer was not mapped".into(),
+        ))),
     }
 }
 
@@ -141,7 +143,13 @@ impl GpuExtractor {
                 }
             }
             enc.copy_buffer_to_buffer(&slot.hist, 0, &slot.stage1, 0, 256 * 4);
-            enc.copy_buffer_to_buffer(&slot.partials, 0, &slot.stage1, 256 * 4, slot.partials.size());
+            enc.copy_buffer_to_buffer(
+                &slot.partials,
+                0,
+                &slot.stage1,
+                256 * 4,
+                slot.partials.size(),
+            );
         }
         self.ctx.queue.submit([enc.finish()])
     }
@@ -153,7 +161,9 @@ impl GpuExtractor {
         count: usize,
         sub: wgpu::SubmissionIndex,
     ) -> Vec<Result<Half, VisionError>> {
-        let flags: Vec<MapFlag> = (0..count).map(|i| map_read(&self.slots[base + i].stage1)).collect();
+        let flags: Vec<MapFlag> = (0..count)
+            .map(|i| map_read(&self.slots[base + i].stage1))
+            .collect();
         if let Err(e) = self.wait(sub) {
             return (0..count).map(|_| Err(e.clone())).collect();
         }
@@ -199,7 +209,11 @@ impl GpuExtractor {
                 continue;
             };
             any = true;
-            let p = dims.params(self.params.speckle_radius, half.threshold, self.params.polarity);
+            let p = dims.params(
+                self.params.speckle_radius,
+                half.threshold,
+                self.params.polarity,
+            );
             self.ctx
                 .queue
                 .write_buffer(&slot.params_open, 0, bytemuck::bytes_of(&p));
@@ -218,8 +232,15 @@ impl GpuExtractor {
                     usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                let mask = if slot.final_mask_is_binary { &slot.binary } else { &slot.mask };
-                for (k, src) in [&slot.closed, &slot.enhanced, &slot.binary, mask].iter().enumerate() {
+                let mask = if slot.final_mask_is_binary {
+                    &slot.binary
+                } else {
+                    &slot.mask
+                };
+                for (k, src) in [&slot.closed, &slot.enhanced, &slot.binary, mask]
+                    .iter()
+                    .enumerate()
+                {
                     enc.copy_buffer_to_buffer(src, 0, &staging, k as u64 * bytes, bytes);
                 }
                 staging
@@ -271,7 +292,11 @@ impl GpuExtractor {
             let result = half.and_then(|half| {
                 waited.clone()?;
                 let tile_flag = flags.next().ok_or_else(|| backend("missing readback"))?;
-                let image_flag = if p.images[i].is_some() { flags.next() } else { None };
+                let image_flag = if p.images[i].is_some() {
+                    flags.next()
+                } else {
+                    None
+                };
                 check_mapped(tile_flag)?;
                 let tiles = {
                     let view = slot.stage2.get_mapped_range(..).map_err(backend)?;
@@ -299,7 +324,12 @@ impl GpuExtractor {
         }
     }
 
-    fn stage_images(&self, data: &[u8], dims: &FrameDims, half: Half) -> Result<Stages, VisionError> {
+    fn stage_images(
+        &self,
+        data: &[u8],
+        dims: &FrameDims,
+        half: Half,
+    ) -> Result<Stages, VisionError> {
         let bytes = (dims.words() * 4) as usize;
         let row = 4 * dims.stride as usize;
         let (w, h) = (dims.width as usize, dims.height as usize);
@@ -331,7 +361,10 @@ impl GpuExtractor {
         while i < n {
             let (w, h) = frames[i].dimensions();
             if w == 0 || h == 0 {
-                out[i] = Some(Err(VisionError::EmptyImage { width: w, height: h }));
+                out[i] = Some(Err(VisionError::EmptyImage {
+                    width: w,
+                    height: h,
+                }));
                 i += 1;
                 continue;
             }
@@ -374,7 +407,10 @@ impl GpuExtractor {
 
 impl GpuExtractor {
     /// Processes one frame and returns both its result and every intermediate image.
-    pub fn result_and_stages(&mut self, frame: &GrayImage) -> Result<(FrameResult, Stages), VisionError> {
+    pub fn result_and_stages(
+        &mut self,
+        frame: &GrayImage,
+    ) -> Result<(FrameResult, Stages), VisionError> {
         let (result, stages) = self
             .run(std::slice::from_ref(frame), true)
             .pop()

@@ -40,7 +40,9 @@ impl FrameDims {
             width,
             height,
             stride,
-            groups: words.div_ceil(u64::from(WORDS_PER_GROUP)).min(u64::from(u32::MAX)) as u32,
+            groups: words
+                .div_ceil(u64::from(WORDS_PER_GROUP))
+                .min(u64::from(u32::MAX)) as u32,
             tiles_x: width.div_ceil(MOMENT_TILE),
             tiles_y: height.div_ceil(MOMENT_TILE),
         }
@@ -76,7 +78,9 @@ impl FrameDims {
         let binding = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        let largest = (self.words() * 4).max(self.tile_bytes()).max(self.raw_bytes());
+        let largest = (self.words() * 4)
+            .max(self.tile_bytes())
+            .max(self.raw_bytes());
         if largest > binding {
             return Err(fail(format!(
                 "a buffer of {largest} bytes exceeds the storage binding limit {binding}"
@@ -202,19 +206,28 @@ impl FrameSlot {
         };
         let image = dims.words() * 4;
         let img = U::STORAGE | U::COPY_SRC | U::COPY_DST;
-        let raw = (dims.width % 4 != 0).then(|| buf("raw", dims.raw_bytes(), U::STORAGE | U::COPY_DST));
+        let raw =
+            (dims.width % 4 != 0).then(|| buf("raw", dims.raw_bytes(), U::STORAGE | U::COPY_DST));
         let input = buf("input", image, img);
         let tmp = buf("tmp", image, img);
         let closed = buf("closed", image, img);
         let enhanced = buf("enhanced", image, img);
         let binary = buf("binary", image, img);
         let mask = buf("mask", image, img);
-        let partials = buf("partials", u64::from(dims.groups) * 4, U::STORAGE | U::COPY_SRC);
+        let partials = buf(
+            "partials",
+            u64::from(dims.groups) * 4,
+            U::STORAGE | U::COPY_SRC,
+        );
         let table = buf("table", 511 * 4, U::STORAGE | U::COPY_SRC);
         let hist = buf("hist", 256 * 4, U::STORAGE | U::COPY_SRC | U::COPY_DST);
         let tiles = buf("tiles", dims.tile_bytes(), U::STORAGE | U::COPY_SRC);
         let uniform = U::UNIFORM | U::COPY_DST;
-        let params_close = buf("params_close", std::mem::size_of::<Params>() as u64, uniform);
+        let params_close = buf(
+            "params_close",
+            std::mem::size_of::<Params>() as u64,
+            uniform,
+        );
         let params_open = buf("params_open", std::mem::size_of::<Params>() as u64, uniform);
         let stage1 = buf(
             "stage1",
@@ -226,12 +239,17 @@ impl FrameSlot {
         ctx.queue
             .write_buffer(&params_close, 0, bytemuck::bytes_of(&pc));
         let po = dims.params(vp.speckle_radius, 0, vp.polarity);
-        ctx.queue.write_buffer(&params_open, 0, bytemuck::bytes_of(&po));
+        ctx.queue
+            .write_buffer(&params_open, 0, bytemuck::bytes_of(&po));
 
         let k = ctx.kernels();
         let mut phase1 = Vec::new();
         if let Some(raw) = &raw {
-            phase1.push(k.layout.unpack(ctx, dims, &params_close, raw, &input).named("unpack"));
+            phase1.push(
+                k.layout
+                    .unpack(ctx, dims, &params_close, raw, &input)
+                    .named("unpack"),
+            );
         }
         phase1.push(
             k.morph

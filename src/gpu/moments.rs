@@ -139,7 +139,7 @@ mod tests {
 
     #[test]
     fn index_covers_the_28_moments_once() {
-        let mut seen = vec![false; MOMENT_COUNT];
+        let mut seen = [false; MOMENT_COUNT];
         for p in 0..N {
             for q in 0..N - p {
                 assert!(!seen[moment_index(p, q)]);
@@ -154,7 +154,11 @@ mod tests {
     fn combined_tiles_equal_the_reference_moments() {
         let (w, h) = (37u32, 21u32);
         let mask = image::GrayImage::from_fn(w, h, |u, v| {
-            image::Luma([if (u * 7 + v * 3) % 5 < 2 || u == 36 { 255 } else { 0 }])
+            image::Luma([if (u * 7 + v * 3) % 5 < 2 || u == 36 {
+                255
+            } else {
+                0
+            }])
         });
         let dims = FrameDims::new(w, h);
         let mut tiles = vec![0u32; (dims.tiles_x * dims.tiles_y) as usize * MOMENT_COUNT];
@@ -167,8 +171,8 @@ mod tests {
                 let (ul, vl) = (u % 16, v % 16);
                 for p in 0..N {
                     for q in 0..N - p {
-                        tiles[(ty * dims.tiles_x as usize + tx) * MOMENT_COUNT + moment_index(p, q)] +=
-                            ul.pow(p as u32) * vl.pow(q as u32);
+                        tiles[(ty * dims.tiles_x as usize + tx) * MOMENT_COUNT
+                            + moment_index(p, q)] += ul.pow(p as u32) * vl.pow(q as u32);
                     }
                 }
             }
