@@ -82,16 +82,38 @@ fn morph_tiled(wid: vec3<u32>, lid: vec3<u32>, inv: u32) {
         return;
     }
     var acc = vec4<u32>(0u);
+    let c0 = i32(4u * lid.x) + r;
     for (var dy = -r; dy <= r; dy++) {
         let hw = half_width(r, dy);
         let row = (lid.y + u32(dy + r)) * ext_w;
-        for (var b = 0u; b < 4u; b++) {
-            let cx = i32(4u * lid.x + b) + r;
-            var m = acc[b];
-            for (var dx = -hw; dx <= hw; dx++) {
-                m = max(m, tile[row + u32(cx + dx)]);
+        if hw >= 2 {
+            // The chords of the thread's 4 pixels, [c0 + b - hw, c0 + b + hw], share the core
+            // [c0 + 3 - hw, c0 + hw]; each pixel adds 3 of the 6 values around it.
+            var mid = 0u;
+            for (var x = c0 + 3 - hw; x <= c0 + hw; x++) {
+                mid = max(mid, tile[row + u32(x)]);
             }
-            acc[b] = m;
+            let l0 = tile[row + u32(c0 - hw)];
+            let l1 = tile[row + u32(c0 + 1 - hw)];
+            let l2 = tile[row + u32(c0 + 2 - hw)];
+            let r1 = tile[row + u32(c0 + hw + 1)];
+            let r2 = tile[row + u32(c0 + hw + 2)];
+            let r3 = tile[row + u32(c0 + hw + 3)];
+            acc = max(acc, vec4<u32>(
+                max(mid, max(l0, max(l1, l2))),
+                max(mid, max(l1, max(l2, r1))),
+                max(mid, max(l2, max(r1, r2))),
+                max(mid, max(r1, max(r2, r3))),
+            ));
+        } else {
+            for (var b = 0u; b < 4u; b++) {
+                let cx = c0 + i32(b);
+                var m = acc[b];
+                for (var dx = -hw; dx <= hw; dx++) {
+                    m = max(m, tile[row + u32(cx + dx)]);
+                }
+                acc[b] = m;
+            }
         }
     }
     store_word(xw, y, acc, inv);
