@@ -282,3 +282,32 @@ fn backend_gpu_opens_the_gpu() {
     assert_eq!(opened.extractor.name(), "gpu");
     assert!(opened.notice.unwrap_or_default().contains("GPU adapter"));
 }
+
+/// The GPU's gain table of eq. 2.7 (REFERENCE.md 2.3), built in 32-bit words, equals
+/// `GainTable::from_sum` for every entry, including pixel sums above 2^32 (carries between
+/// the words) and pixel counts near 2^32.
+#[test]
+fn gain_table_matches_for_large_sums() {
+    let Some(ctx) = gpu() else { return };
+    let gain = &ctx.kernels().gain;
+    let cases: [(u32, u32, u32, u32); 6] = [
+        // (width, height, number of partials, value of each partial)
+        (3, 1, 1, 7),
+        (640, 480, 300, 160_000),
+        (4096, 4096, 4096, 1_044_480),       // S just below 2^32
+        (4096, 4200, 4200, 1_044_480),       // S above 2^32
+        (65_535, 65_535, 70_000, 1_044_480), // N near 2^32, S ~ 2^36
+        (65_535, 65_535, 1, 1),              // tiny mean: every entry clamps to 255 but E(0)
+    ];
+    for (w, h, count, value) in cases {
+        let partials = vec![value; count as usize];
+        let s: u64 = u64::from(count) * u64::from(value);
+        let n = u64::from(w) * u64::from(h);
+        let cpu = ibvs::vision::GainTable::from_sum(s, n).expect("S > 0");
+        let got = gain
+            .table_for_partials(&ctx, &partials, w, h)
+            .expect("table readback");
+        let want: Vec<u32> = cpu.table.iter().map(|&e| u32::from(e)).collect();
+        assert_eq!(got, want, "gain table for S = {s}, N = {n}");
+    }
+}
