@@ -1,1 +1,26 @@
 //! Control laws: the four-stage sequencer and the baseline servo laws.
+//!
+//! Every law implements [`ServoLaw`]: taught once at the desired pose, then stepped once per
+//! frame with the moments (and, for the point law, the mask), the controller's camera model and
+//! a depth estimate; it returns the camera twist or a [`ControlError`] that says why it cannot.
+//! Sign convention: `e = s - s_d`, `u = -k J^+ e` (see [`law`]).
+
+pub mod config;
+pub mod error;
+pub mod jacobian;
+pub mod law;
+pub mod sequencer;
+
+pub use config::{ControlConfig, Gains, Method, PointsJacobian, Thresholds};
+pub use error::ControlError;
+pub use law::{CameraModel, Observation, ServoLaw, Step};
+pub use sequencer::Sequencer;
+
+/// The law the configuration selects, not yet taught. Validate the configuration first
+/// ([`ControlConfig::validate`]; [`ControlConfig::from_toml_str`] does it).
+pub fn make_law(cfg: &ControlConfig) -> Box<dyn ServoLaw> {
+    match cfg.method {
+        Method::Thesis => Box::new(Sequencer::new(*cfg)),
+        Method::Tahri | Method::Points => Box::new(Sequencer::new(*cfg)),
+    }
+}

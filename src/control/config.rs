@@ -1,0 +1,260 @@
+//! The control configuration: method, gains, switch thresholds, stage-2 constants, damping.
+//!
+//! It deserializes with `deny_unknown_fields` (a misspelt key is an error) and
+//! [`ControlConfig::validate`] range-checks every value with an error that names the key.
+
+use super::ControlError;
+use serde::{Deserialize, Serialize};
+
+/// Which servo law runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The thesis' four-stage sequencer with moment features (ch. 4).
+    #[default]
+    Thesis,
+    /// Tahri and Chaumette's single-stage law with ViSP's moment features.
+    Tahri,
+    /// Classic point-based IBVS on the target's corners.
+    Points,
+}
+
+impl Method {
+    /// The name used in configuration files and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Tahri => "tahri",
+            Method::Points => "points",
+        }
+    }
+}
+
+/// Which interaction matrix the point-based law uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum PointsJacobian {
+    /// Computed at the current corners with the current depth estimate.
+    #[default]
+    Current,
+    /// Computed once at the taught corners with the taught depth.
+    Desired,
+}
+
+/// Proportional gains `k` of `u = -k J^+ e` (1/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gains {
+    /// Stage 2 (centring, eq. 4.7).
+    pub stage2: f64,
+    /// Stage 3 (`xg, yg, sx, sy`, eq. 4.9).
+    pub stage3: f64,
+    /// Stage 4 (`xg, yg, a, alpha`, eq. 4.11).
+    pub stage4: f64,
+    /// The Tahri-Chaumette law.
+    pub tahri: f64,
+    /// The point-based law.
+    pub points: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Self {
+            stage2: 0.8,
+            stage3: 0.8,
+            stage4: 0.8,
+            tahri: 0.8,
+            points: 0.8,
+        }
+    }
+}
+
+/// Switch and convergence thresholds. The thesis compares the norm of a mixed-unit error with
+/// one number (eq. 4.8, 4.10, 4.12); here stages 3 and 4 use one tolerance per feature unit, and a
+/// stage ends when every error is within its tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Thresholds {
+    /// Stage 2 ends when `|e2|` (norm of the six point errors, px) is at most this (eq. 4.8).
+    pub stage2_px: f64,
+    /// Stage 3 ends when `|e_xg|, |e_yg|` are at most this (px) ...
+    pub stage3_centroid_px: f64,
+    /// ... and `|e_sx|, |e_sy|` are at most this (eq. 4.10).
+    pub stage3_s: f64,
+    /// Stage 4 ends when `|e_xg|, |e_yg|` are at most this (px) ...
+    pub stage4_centroid_px: f64,
+    /// ... `|e_a| / a_d` is at most this ...
+    pub stage4_area_rel: f64,
+    /// ... and `|e_alpha|` is at most this (degrees, eq. 4.12).
+    pub stage4_alpha_deg: f64,
+    /// The Tahri law converges when every error of its six features is at most this
+    /// (normalized units and radians).
+    pub tahri: f64,
+    /// The point law converges when every corner error is at most this (px).
+    pub points_px: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Self {
+            stage2_px: 3.0,
+            stage3_centroid_px: 1.0,
+            stage3_s: 5e-4,
+            stage4_centroid_px: 0.5,
+            stage4_area_rel: 2e-3,
+            stage4_alpha_deg: 0.1,
+            tahri: 5e-4,
+            points_px: 0.5,
+        }
+    }
+}
+
+/// Everything a control law needs besides the observations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    /// Which law.
+    pub method: Method,
+    /// Proportional gains.
+    pub gains: Gains,
+    /// Switch and convergence thresholds.
+    pub thresholds: Thresholds,
+    /// Stage-2 constant `con1` (px): the reference point `G + (c1, c1)`.
+    pub c1: f64,
+    /// Stage-2 constant `con2` (px): the reference point `G + (c2, -c2)`.
+    pub c2: f64,
+    /// Damping `lambda` of the pseudo-inverse `J^T (J J^T + lambda^2 I)^-1` on the row-normalized
+    /// Jacobian (0 = plain pseudo-inverse).
+    pub damping: f64,
+    /// Largest translational speed (m/s); a larger twist is scaled down as a whole.
+    pub max_linear_speed: f64,
+    /// Largest rotational speed (rad/s); a larger twist is scaled down as a whole.
+    pub max_angular_speed: f64,
+    /// Fewer object pixels than this is "object lost".
+    pub min_area_px: u64,
+    /// Interaction matrix of the point law.
+    pub points_jacobian: PointsJacobian,
+    /// Douglas-Peucker tolerance for the corner detector (px).
+    pub corner_tolerance_px: f64,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Thesis,
+            gains: Gains::default(),
+            thresholds: Thresholds::default(),
+            c1: 5.0,
+            c2: 10.0,
+            damping: 0.0,
+            max_linear_speed: 0.25,
+            max_angular_speed: 1.0,
+            min_area_px: 50,
+            points_jacobian: PointsJacobian::Current,
+            corner_tolerance_px: 3.0,
+        }
+    }
+}
+
+fn check(key: &str, value: f64, ok: bool, reason: &str) -> Result<(), ControlError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ControlError::Config {
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        })
+    }
+}
+
+impl ControlConfig {
+    /// Parses a TOML table (unknown keys are errors) and validates it.
+    pub fn from_toml_str(text: &str) -> Result<Self, ControlError> {
+        let cfg: Self = toml::from_str(text).map_err(|e| ControlError::Config {
+            key: "control".to_string(),
+            value: "(table)".to_string(),
+            reason: e.message().to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every value's range; the error names the key (`gains.stage2`, `c1`, ...).
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let g = &self.gains;
+        for (key, v) in [
+            ("gains.stage2", g.stage2),
+            ("gains.stage3", g.stage3),
+            ("gains.stage4", g.stage4),
+            ("gains.tahri", g.tahri),
+            ("gains.points", g.points),
+        ] {
+            check(
+                key,
+                v,
+                v > 0.0 && v <= 100.0,
+                "a gain must be in (0, 100] (1/s)",
+            )?;
+        }
+        let t = &self.thresholds;
+        for (key, v) in [
+            ("thresholds.stage2_px", t.stage2_px),
+            ("thresholds.stage3_centroid_px", t.stage3_centroid_px),
+            ("thresholds.stage3_s", t.stage3_s),
+            ("thresholds.stage4_centroid_px", t.stage4_centroid_px),
+            ("thresholds.stage4_area_rel", t.stage4_area_rel),
+            ("thresholds.stage4_alpha_deg", t.stage4_alpha_deg),
+            ("thresholds.tahri", t.tahri),
+            ("thresholds.points_px", t.points_px),
+        ] {
+            check(key, v, v > 0.0, "a threshold must be > 0")?;
+        }
+        check(
+            "c1",
+            self.c1,
+            self.c1 > 0.0 && self.c1 <= 100.0,
+            "must be in (0, 100] px",
+        )?;
+        check(
+            "c2",
+            self.c2,
+            self.c2 > 0.0 && self.c2 <= 100.0,
+            "must be in (0, 100] px",
+        )?;
+        // G, G+(c1,c1), G+(c2,-c2) are collinear only if c1 = -c2; both are positive, but a
+        // repeated point would make the stage-2 Jacobian rank-deficient in vz.
+        check(
+            "damping",
+            self.damping,
+            (0.0..=1.0).contains(&self.damping),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "max_linear_speed",
+            self.max_linear_speed,
+            self.max_linear_speed > 0.0,
+            "must be > 0 (m/s)",
+        )?;
+        check(
+            "max_angular_speed",
+            self.max_angular_speed,
+            self.max_angular_speed > 0.0,
+            "must be > 0 (rad/s)",
+        )?;
+        if self.min_area_px == 0 {
+            return Err(ControlError::Config {
+                key: "min_area_px".to_string(),
+                value: "0".to_string(),
+                reason: "must be >= 1 pixel".to_string(),
+            });
+        }
+        check(
+            "corner_tolerance_px",
+            self.corner_tolerance_px,
+            self.corner_tolerance_px > 0.0 && self.corner_tolerance_px <= 50.0,
+            "must be in (0, 50] px",
+        )?;
+        Ok(())
+    }
+}

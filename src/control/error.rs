@@ -1,0 +1,74 @@
+//! Why a control law refused to produce a twist. The simulator stops on any of these and reports
+//! the message, so each one says what was wrong and with which value.
+
+use crate::features::FeatureError;
+use thiserror::Error;
+
+/// A control failure. No twist is produced when one of these is returned (never a NaN twist).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ControlError {
+    /// `step` was called before `teach` recorded the desired features.
+    #[error("the law has not been taught: call teach at the desired pose first")]
+    NotTaught,
+    /// Too few object pixels to compute features (the object left the field of view or vanished).
+    #[error("object lost: {area} object pixels, at least {min_area} needed")]
+    ObjectLost {
+        /// Object pixels seen.
+        area: u64,
+        /// Minimum the configuration asks for.
+        min_area: u64,
+    },
+    /// A moment feature is undefined at this view (e.g. alpha of a square).
+    #[error("feature undefined: {0}")]
+    Feature(#[from] FeatureError),
+    /// A value that must be finite was not (a feature, a Jacobian entry, the twist).
+    #[error("non-finite value in {what}")]
+    NonFinite {
+        /// Which quantity.
+        what: String,
+    },
+    /// The depth estimate handed in is not a positive finite number.
+    #[error("invalid depth estimate {depth} m: it must be finite and > 0")]
+    InvalidDepth {
+        /// The depth given (m).
+        depth: f64,
+    },
+    /// The camera model handed in is unusable.
+    #[error("invalid camera model: {reason}")]
+    InvalidCamera {
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The interaction matrix lost rank: the law cannot tell which motion reduces the error.
+    #[error("singular interaction matrix in {stage}: smallest/largest singular value {ratio:.3e}")]
+    SingularJacobian {
+        /// Which law or stage.
+        stage: String,
+        /// Ratio of the smallest to the largest singular value (of the row-normalized matrix).
+        ratio: f64,
+    },
+    /// Point-based servoing found a different number of corners than it was taught.
+    #[error("corner count mismatch: {found} corners found where {taught} were taught")]
+    CornerCountMismatch {
+        /// Corners detected in the current mask.
+        found: usize,
+        /// Corners recorded at teaching.
+        taught: usize,
+    },
+    /// The law needs the object mask but the observation has none.
+    #[error("the {method} law needs the object mask, but the observation has none")]
+    MaskRequired {
+        /// The law's name.
+        method: String,
+    },
+    /// A configuration value is out of range or inconsistent.
+    #[error("control configuration key `{key}` = {value}: {reason}")]
+    Config {
+        /// The key, as written in the configuration (e.g. `gains.stage2`).
+        key: String,
+        /// The offending value, printed.
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
