@@ -118,9 +118,10 @@ pub const SINGULAR_RATIO: f64 = 1e-9;
 
 /// `u = -k J^+ e` (eq. 4.1) for a `rows x n` Jacobian.
 ///
-/// Each row is first scaled to unit norm (rows mix pixels, pixel^2 and dimensionless features);
-/// with full row rank the result is unchanged, and the rank test and the damping become
-/// independent of units. `damping` > 0 gives the damped pseudo-inverse `J^T (J J^T + l^2 I)^-1`.
+/// When `J` has no more rows than columns, each row is first scaled to unit norm (rows mix
+/// pixels, pixel^2 and dimensionless features): with full row rank the result is unchanged, and
+/// the rank test and the damping become independent of units. A tall `J` (points) is used as is,
+/// so that `|e|` itself is what descends. `damping` > 0 gives the damped pseudo-inverse `J^T (J J^T + l^2 I)^-1`.
 pub fn servo(
     stage: &str,
     jacobian: &DMatrix<f64>,
@@ -132,7 +133,8 @@ pub fn servo(
     ensure_finite(&format!("{stage} feature error"), error.as_slice())?;
     let mut j = jacobian.clone();
     let mut e = error.clone();
-    for r in 0..j.nrows() {
+    let rows = if j.nrows() <= j.ncols() { j.nrows() } else { 0 };
+    for r in 0..rows {
         let n = j.row(r).norm();
         if n == 0.0 {
             return Err(ControlError::SingularJacobian {

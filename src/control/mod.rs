@@ -6,14 +6,17 @@
 //! Sign convention: `e = s - s_d`, `u = -k J^+ e` (see [`law`]).
 
 pub mod config;
+pub mod corners;
 pub mod error;
 pub mod jacobian;
 pub mod law;
+pub mod points;
 pub mod sequencer;
 
 pub use config::{ControlConfig, Gains, Method, PointsJacobian, Thresholds};
 pub use error::ControlError;
 pub use law::{CameraModel, Observation, ServoLaw, Step};
+pub use points::PointsLaw;
 pub use sequencer::Sequencer;
 
 /// The law the configuration selects, not yet taught. Validate the configuration first
@@ -21,6 +24,7 @@ pub use sequencer::Sequencer;
 pub fn make_law(cfg: &ControlConfig) -> Box<dyn ServoLaw> {
     match cfg.method {
         Method::Thesis => Box::new(Sequencer::new(*cfg)),
-        Method::Tahri | Method::Points => Box::new(Sequencer::new(*cfg)),
+        Method::Points => Box::new(PointsLaw::new(*cfg)),
+        Method::Tahri => Box::new(Sequencer::new(*cfg)),
     }
 }

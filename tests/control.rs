@@ -1,0 +1,732 @@
+//! Closed-loop tests of the control laws on a minimal kinematic camera: a planar target on the
+//! table (world z = 0), projected exactly, rasterized at pixel centres, moments from the mask;
+//! the camera integrates the twist. No robot and no renderer are involved.
+
+use ibvs::control::jacobian::{Plane, thesis_interaction};
+use ibvs::control::{
+    CameraModel, ControlConfig, ControlError, Method, Observation, Sequencer, ServoLaw, Step,
+    make_law,
+};
+use ibvs::vision::{CentralMoments, RawMoments};
+use image::GrayImage;
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3, Vector6};
+
+const W: u32 = 640;
+const H: u32 = 480;
+const F: f64 = 1081.0;
+
+fn camera() -> CameraModel {
+    CameraModel {
+        focal: F,
+        u0: (W as f64 - 1.0) / 2.0,
+        v0: (H as f64 - 1.0) / 2.0,
+    }
+}
+
+/// Camera pose in the world: rotation (columns = camera axes in world) and origin.
+#[derive(Clone, Copy, Debug)]
+struct Pose {
+    r: Rotation3<f64>,
+    o: Vector3<f64>,
+}
+
+impl Pose {
+    /// Camera at `o` looking straight down (optical axis -z world), rotated by `yaw` about it.
+    fn looking_down(o: Vector3<f64>, yaw: f64) -> Self {
+        // x right = world x, y down = world -y, z forward = world -z.
+        let base = Rotation3::from_matrix_unchecked(Matrix3::new(
+            1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0,
+        ));
+        Self {
+            r: base * Rotation3::from_axis_angle(&Vector3::z_axis(), yaw),
+            o,
+        }
+    }
+
+    /// Rotates the camera about its own axes (roll about x, pitch about y).
+    fn tilted(self, rx: f64, ry: f64) -> Self {
+        Self {
+            r: self.r * Rotation3::from_euler_angles(rx, ry, 0.0),
+            o: self.o,
+        }
+    }
+
+    /// The camera turned by `yaw` about its optical axis and tilted by `(rx, ry)` about its own
+    /// x and y axes, placed so that the world point `c` is seen at pixel offset `(x, y)` from the
+    /// principal point, at depth `z` (m).
+    fn viewing(c: Vector3<f64>, yaw: f64, rx: f64, ry: f64, x: f64, y: f64, z: f64) -> Self {
+        let r = Self::looking_down(Vector3::zeros(), yaw).tilted(rx, ry).r;
+        Self {
+            r,
+            o: c - r * Vector3::new(x / F * z, y / F * z, z),
+        }
+    }
+
+    /// Integrates a body twist (camera frame) over `dt`.
+    fn moved(self, t: &Vector6<f64>, dt: f64) -> Self {
+        let v = Vector3::new(t[0], t[1], t[2]);
+        let w = Vector3::new(t[3], t[4], t[5]);
+        Self {
+            o: self.o + self.r * v * dt,
+            r: self.r * Rotation3::from_scaled_axis(w * dt),
+        }
+    }
+
+    /// Pixel coordinates relative to the image origin, or None behind the camera.
+    fn project(&self, p: &Vector3<f64>) -> Option<(f64, f64)> {
+        let c = self.r.inverse() * (p - self.o);
+        if c.z <= 1e-6 {
+            return None;
+        }
+        let cam = camera();
+        Some((F * c.x / c.z + cam.u0, F * c.y / c.z + cam.v0))
+    }
+
+    /// Eq. 3.54: depth along the optical axis to the table plane z = 0.
+    fn depth_estimate(&self) -> f64 {
+        let axis = self.r * Vector3::z();
+        -self.o.z / axis.z
+    }
+
+    /// Translation (m) and rotation (deg) between two poses.
+    fn error_to(&self, other: &Pose) -> (f64, f64) {
+        let dt = (self.o - other.o).norm();
+        let dr = (self.r.inverse() * other.r).angle().to_degrees();
+        (dt, dr)
+    }
+}
+
+/// A planar polygon on or above the table (world coordinates, m).
+#[derive(Clone, Debug)]
+struct Target {
+    vertices: Vec<Vector3<f64>>,
+}
+
+impl Target {
+    /// Rectangle `w x h` centred at `c`, turned by `yaw` about world z, tilted by `tilt` about
+    /// its own x axis (rad).
+    fn rectangle(c: Vector3<f64>, w: f64, h: f64, yaw: f64, tilt: f64) -> Self {
+        let corners = [
+            (-w / 2.0, -h / 2.0),
+            (w / 2.0, -h / 2.0),
+            (w / 2.0, h / 2.0),
+            (-w / 2.0, h / 2.0),
+        ];
+        Self::from_local(&corners, c, yaw, tilt)
+    }
+
+    fn star(c: Vector3<f64>, outer: f64, inner: f64, n: usize, yaw: f64) -> Self {
+        let pts: Vec<(f64, f64)> = (0..2 * n)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::PI / n as f64;
+                let r = if k % 2 == 0 { outer } else { inner };
+                (r * a.cos(), r * a.sin())
+            })
+            .collect();
+        Self::from_local(&pts, c, yaw, 0.0)
+    }
+
+    fn from_local(pts: &[(f64, f64)], c: Vector3<f64>, yaw: f64, tilt: f64) -> Self {
+        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), tilt);
+        Self {
+            vertices: pts
+                .iter()
+                .map(|&(x, y)| c + r * Vector3::new(x, y, 0.0))
+                .collect(),
+        }
+    }
+
+    fn image(&self, pose: &Pose) -> Option<Vec<(f64, f64)>> {
+        self.vertices.iter().map(|p| pose.project(p)).collect()
+    }
+}
+
+/// Even-odd scanline fill at pixel centres (a pixel is object when its centre is inside).
+fn rasterize(poly: &[(f64, f64)]) -> GrayImage {
+    let mut img = GrayImage::new(W, H);
+    let n = poly.len();
+    for v in 0..H {
+        let y = v as f64;
+        let mut xs = Vec::new();
+        for i in 0..n {
+            let (x0, y0) = poly[i];
+            let (x1, y1) = poly[(i + 1) % n];
+            if (y0 <= y && y < y1) || (y1 <= y && y < y0) {
+                xs.push(x0 + (y - y0) * (x1 - x0) / (y1 - y0));
+            }
+        }
+        xs.sort_by(|a, b| a.total_cmp(b));
+        for pair in xs.chunks_exact(2) {
+            let lo = pair[0].ceil().max(0.0);
+            let hi = pair[1].floor().min(W as f64 - 1.0);
+            let mut u = lo;
+            while u <= hi {
+                img.put_pixel(u as u32, v, image::Luma([255]));
+                u += 1.0;
+            }
+        }
+    }
+    img
+}
+
+fn binom(n: usize, k: usize) -> f64 {
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+}
+
+/// Exact moments of a polygon by Green's theorem, orientation normalized (m00 > 0).
+fn polygon_moments(poly: &[(f64, f64)], p: usize, q: usize) -> f64 {
+    let n = poly.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        let (x0, y0) = poly[i];
+        let (x1, y1) = poly[(i + 1) % n];
+        let cross = x0 * y1 - x1 * y0;
+        let mut inner = 0.0;
+        for k in 0..=p {
+            for l in 0..=q {
+                inner += binom(k + l, l)
+                    * binom(p + q - k - l, q - l)
+                    * x1.powi(k as i32)
+                    * x0.powi((p - k) as i32)
+                    * y1.powi(l as i32)
+                    * y0.powi((q - l) as i32);
+            }
+        }
+        s += cross * inner;
+    }
+    s / ((p + q + 2) as f64 * (p + q + 1) as f64 * binom(p + q, p))
+}
+
+/// Exact central moments of a polygon (pixel coordinates), as the controller's input type.
+fn polygon_central(poly: &[(f64, f64)]) -> CentralMoments {
+    let sign = polygon_moments(poly, 0, 0).signum();
+    let m00 = sign * polygon_moments(poly, 0, 0);
+    let ug = sign * polygon_moments(poly, 1, 0) / m00;
+    let vg = sign * polygon_moments(poly, 0, 1) / m00;
+    let shifted: Vec<(f64, f64)> = poly.iter().map(|&(x, y)| (x - ug, y - vg)).collect();
+    let mut mu = [[0.0; 7]; 7];
+    for i in 0..7 {
+        for j in 0..7 - i {
+            mu[i][j] = sign * polygon_moments(&shifted, i, j);
+        }
+    }
+    mu[1][0] = 0.0;
+    mu[0][1] = 0.0;
+    CentralMoments {
+        mu,
+        centroid: (ug, vg),
+        m00,
+    }
+}
+
+struct Run {
+    steps: Vec<Step>,
+    final_pose: Pose,
+    result: Result<(), ControlError>,
+}
+
+/// Teaches at `goal`, then servoes from `start` for at most `max` steps of `dt`.
+fn servo_loop(
+    law: &mut dyn ServoLaw,
+    target: &Target,
+    goal: Pose,
+    start: Pose,
+    dt: f64,
+    max: usize,
+) -> Run {
+    let view = |pose: &Pose| -> (GrayImage, RawMoments) {
+        let mask = target
+            .image(pose)
+            .map(|p| rasterize(&p))
+            .unwrap_or_else(|| GrayImage::new(W, H));
+        let m = RawMoments::of_mask(&mask);
+        (mask, m)
+    };
+    let (mask, m) = view(&goal);
+    let taught = law.teach(&Observation {
+        moments: &m,
+        mask: Some(&mask),
+        camera: camera(),
+        depth: goal.depth_estimate(),
+    });
+    let mut run = Run {
+        steps: Vec::new(),
+        final_pose: start,
+        result: taught,
+    };
+    if run.result.is_err() {
+        return run;
+    }
+    let mut pose = start;
+    for _ in 0..max {
+        let (mask, m) = view(&pose);
+        let obs = Observation {
+            moments: &m,
+            mask: Some(&mask),
+            camera: camera(),
+            depth: pose.depth_estimate(),
+        };
+        match law.step(&obs) {
+            Ok(st) => {
+                assert!(st.twist.iter().all(|v| v.is_finite()));
+                let done = st.converged;
+                pose = pose.moved(&st.twist, dt);
+                run.steps.push(st);
+                if done {
+                    break;
+                }
+            }
+            Err(e) => {
+                run.result = Err(e);
+                break;
+            }
+        }
+    }
+    run.final_pose = pose;
+    run
+}
+
+/// Goal: camera 0.5 m above the target centre, looking down, turned so that alpha_d = 45 deg.
+fn goal_pose() -> Pose {
+    Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), std::f64::consts::FRAC_PI_4)
+}
+
+fn rect() -> Target {
+    Target::rectangle(Vector3::zeros(), 0.14, 0.075, 0.0, 0.0)
+}
+
+fn assert_stage_order(steps: &[Step]) {
+    let mut last = 2;
+    for s in steps {
+        assert!(
+            s.stage >= last,
+            "stage went back from {last} to {}",
+            s.stage
+        );
+        assert!(s.stage <= last + 2);
+        last = s.stage;
+    }
+}
+
+/// The norm of each stage's error at its first and last step.
+fn stage_span(steps: &[Step], stage: u8) -> Option<(f64, f64, usize)> {
+    let v: Vec<f64> = steps
+        .iter()
+        .filter(|s| s.stage == stage)
+        .map(|s| s.error_norm)
+        .collect();
+    Some((*v.first()?, *v.last()?, v.len()))
+}
+
+#[test]
+fn thesis_sequencer_converges_from_task1_like_start() {
+    // Far, off to the top-left, tilted about the camera's y axis by 30 deg: the object starts
+    // partly outside the image, as in Table 5-1's task 1.
+    let start = Pose::viewing(Vector3::zeros(), 0.0, 0.0, -0.52, -278.0, -200.0, 1.0);
+    let mut law = Sequencer::new(ControlConfig::default());
+    let initial = rect().image(&start).unwrap();
+    let outside = initial
+        .iter()
+        .any(|&(u, v)| u < 0.0 || v < 0.0 || u > W as f64 || v > H as f64);
+    let run = servo_loop(&mut law, &rect(), goal_pose(), start, 0.1, 3000);
+    run.result.clone().unwrap();
+    let last = run.steps.last().unwrap();
+    assert!(
+        last.converged,
+        "not converged after {} steps: {:?}",
+        run.steps.len(),
+        last
+    );
+    assert_stage_order(&run.steps);
+    let (dt, dr) = run.final_pose.error_to(&goal_pose());
+    eprintln!(
+        "task1-like: partly outside {outside}, {} steps, stages {:?} {:?} {:?}, pose error {:.2} mm {:.3} deg",
+        run.steps.len(),
+        stage_span(&run.steps, 2),
+        stage_span(&run.steps, 3),
+        stage_span(&run.steps, 4),
+        dt * 1e3,
+        dr
+    );
+    for stage in 2..=4 {
+        let (first, last, n) = stage_span(&run.steps, stage).expect("every stage visited");
+        assert!(n >= 1 && last <= first, "stage {stage}: {first} -> {last}");
+    }
+    assert!(dt < 5e-3 && dr < 1.0, "pose error {dt} m {dr} deg");
+}
+
+/// Features of the exact polygon moments seen from `pose`.
+fn exact_features(target: &Target, pose: &Pose) -> [f64; 6] {
+    let mu = polygon_central(&target.image(pose).unwrap());
+    let cam = camera();
+    ibvs::features::ThesisFeatures::from_central(&mu, cam.u0, cam.v0)
+        .unwrap()
+        .to_array()
+}
+
+#[test]
+fn thesis_rows_match_finite_differences_of_exact_polygon_moments() {
+    // REFERENCE.md section 3 (Chaumette 2004 mu_ij rows, eq. 3.32, 3.35, 3.43, 3.51 derived again):
+    // central differences of the features of an exactly projected polygon under small camera
+    // twists, fronto-parallel (plane known exactly) and tilted.
+    let quad = Target::from_local(
+        &[
+            (-0.06, -0.03),
+            (0.07, -0.035),
+            (0.05, 0.04),
+            (-0.045, 0.03),
+            (-0.07, 0.0),
+        ],
+        Vector3::new(0.01, -0.02, 0.0),
+        0.3,
+        0.0,
+    );
+    let poses = [
+        Pose::looking_down(Vector3::new(0.02, 0.01, 0.5), 0.4),
+        Pose::looking_down(Vector3::new(-0.05, 0.04, 0.6), -0.2).tilted(0.25, -0.3),
+    ];
+    for pose in poses {
+        // The table plane z = 0 in the camera frame: n . P = d, so 1/Z = (n / d) . (x, y, 1).
+        let n_c = pose.r.inverse() * Vector3::z();
+        let d = -pose.o.z;
+        let plane = Plane {
+            a: n_c.x / d,
+            b: n_c.y / d,
+            c: n_c.z / d,
+        };
+        let mu = polygon_central(&quad.image(&pose).unwrap());
+        let (_, j) = thesis_interaction(&mu, &camera(), &plane).unwrap();
+        let h = 1e-6;
+        for col in 0..6 {
+            let mut t = Vector6::zeros();
+            t[col] = 1.0;
+            let fp = exact_features(&quad, &pose.moved(&t, h));
+            let fm = exact_features(&quad, &pose.moved(&t, -h));
+            for row in 0..6 {
+                let fd = (fp[row] - fm[row]) / (2.0 * h);
+                let scale = j.row(row).abs().max().max(1e-12);
+                assert!(
+                    (fd - j[(row, col)]).abs() <= 1e-5 * scale,
+                    "row {row} col {col}: analytic {} vs finite difference {fd}",
+                    j[(row, col)]
+                );
+            }
+        }
+        // REFERENCE.md section 3: d sx / d wz = sy and d sy / d wz = -(sx - 0.1).
+        let s = exact_features(&quad, &pose);
+        assert!((j[(4, 5)] - s[5]).abs() < 1e-7 * (1.0 + s[5].abs()));
+        assert!((j[(5, 5)] + (s[4] - 0.1)).abs() < 1e-7 * (1.0 + s[4].abs()));
+    }
+}
+
+fn rect_obs_run(start: Pose, cfg: ControlConfig, max: usize) -> Run {
+    let mut law = make_law(&cfg);
+    servo_loop(law.as_mut(), &rect(), goal_pose(), start, 0.1, max)
+}
+
+#[test]
+fn stage2_is_translation_only_and_centres_the_object_eq_4_7() {
+    // Object to the right of and below the centre: the camera must move right (+x) and down (+y)
+    // without rotating, and without moving along the axis (the three points move rigidly).
+    let start = Pose::viewing(Vector3::zeros(), 0.5, 0.0, 0.0, 150.0, 80.0, 0.7);
+    let run = rect_obs_run(start, ControlConfig::default(), 400);
+    let first = &run.steps[0];
+    assert_eq!(first.stage, 2);
+    assert!(
+        first.features[0] > 100.0 && first.features[1] > 50.0,
+        "{:?}",
+        first.features
+    );
+    assert!(
+        first.twist[0] > 0.0 && first.twist[1] > 0.0,
+        "{:?}",
+        first.twist
+    );
+    for s in run.steps.iter().filter(|s| s.stage == 2) {
+        assert!(
+            s.twist.fixed_rows::<3>(3).norm() == 0.0,
+            "stage 2 rotates: {:?}",
+            s.twist
+        );
+        assert!(
+            s.twist[2].abs() < 1e-9 * s.twist.norm(),
+            "stage 2 moves along z: {:?}",
+            s.twist
+        );
+    }
+    // Descends: each stage-2 step shrinks the centring error.
+    let e2: Vec<f64> = run
+        .steps
+        .iter()
+        .filter(|s| s.stage == 2)
+        .map(|s| s.error_norm)
+        .collect();
+    assert!(e2.windows(2).all(|w| w[1] < w[0]), "{e2:?}");
+    // and hands over once |e2| <= stage2_px.
+    let sw = run
+        .steps
+        .iter()
+        .position(|s| s.stage == 3)
+        .expect("reaches stage 3");
+    assert!(run.steps[sw].switched);
+    assert!(run.steps[sw].features[0].hypot(run.steps[sw].features[1]) * 3f64.sqrt() <= 3.0);
+}
+
+#[test]
+fn sequencer_converges_from_offsets_and_tilts_with_stages_in_order() {
+    let starts = [
+        // A fronto-parallel offset, turned by 30 deg about the optical axis.
+        Pose::viewing(Vector3::zeros(), 0.25, 0.0, 0.0, 120.0, -90.0, 0.65),
+        // Tilted about x by 20 deg, turned the other way, closer than the goal.
+        Pose::viewing(Vector3::zeros(), 1.2, 0.35, 0.0, -60.0, 40.0, 0.45),
+        // Tilted about both axes, far.
+        Pose::viewing(Vector3::zeros(), 0.6, -0.3, 0.25, 150.0, 100.0, 0.9),
+    ];
+    for (k, start) in starts.into_iter().enumerate() {
+        let run = rect_obs_run(start, ControlConfig::default(), 3000);
+        run.result
+            .clone()
+            .unwrap_or_else(|e| panic!("start {k}: {e}"));
+        let last = run.steps.last().unwrap();
+        assert!(
+            last.converged,
+            "start {k}: not converged in {} steps: {last:?}",
+            run.steps.len()
+        );
+        assert_stage_order(&run.steps);
+        let (dt, dr) = run.final_pose.error_to(&goal_pose());
+        eprintln!(
+            "start {k}: {} steps, stage lengths {:?}, pose error {:.2} mm {:.3} deg",
+            run.steps.len(),
+            (2..=4)
+                .map(|s| stage_span(&run.steps, s).map(|x| x.2))
+                .collect::<Vec<_>>(),
+            dt * 1e3,
+            dr
+        );
+        assert!(
+            dt < 5e-3 && dr < 1.0,
+            "start {k}: pose error {dt} m {dr} deg"
+        );
+    }
+}
+
+#[test]
+fn stage_switch_rules_eq_4_8_4_10_4_12() {
+    // Started at the goal: all three rules hold at once, the first step switches through to
+    // a converged stage 4 with a zero twist.
+    let run = rect_obs_run(goal_pose(), ControlConfig::default(), 5);
+    let s = &run.steps[0];
+    assert!(
+        s.converged && s.switched && s.stage == 4 && s.twist == Vector6::zeros(),
+        "{s:?}"
+    );
+    // Centred but tilted: stage 2's rule holds, stage 3's does not.
+    let tilted = Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.785).tilted(0.0, 0.0);
+    let tilted = Pose {
+        r: tilted.r * Rotation3::from_euler_angles(0.2, 0.0, 0.0),
+        o: tilted.o,
+    };
+    let mut cfg = ControlConfig::default();
+    cfg.thresholds.stage2_px = 1e6;
+    let run = rect_obs_run(tilted, cfg, 1);
+    assert_eq!((run.steps[0].stage, run.steps[0].switched), (3, true));
+    // With a very strict stage-3 tilt tolerance the sequencer stays in stage 3.
+    let mut cfg = ControlConfig::default();
+    cfg.thresholds.stage2_px = 1e6;
+    cfg.thresholds.stage3_s = 1e-12;
+    let run = rect_obs_run(tilted, cfg, 50);
+    assert!(run.steps.iter().all(|s| s.stage == 3));
+}
+
+fn obs<'a>(m: &'a RawMoments, depth: f64) -> Observation<'a> {
+    Observation {
+        moments: m,
+        mask: None,
+        camera: camera(),
+        depth,
+    }
+}
+
+#[test]
+fn degenerate_inputs_are_errors_never_nan() {
+    let view = |t: &Target, p: &Pose| RawMoments::of_mask(&rasterize(&t.image(p).unwrap()));
+    let m = view(&rect(), &goal_pose());
+    let mut law = Sequencer::new(ControlConfig::default());
+    assert_eq!(law.step(&obs(&m, 0.5)), Err(ControlError::NotTaught));
+    assert!(matches!(
+        law.teach(&obs(&m, f64::NAN)),
+        Err(ControlError::InvalidDepth { .. })
+    ));
+    assert!(matches!(
+        law.teach(&obs(&m, -1.0)),
+        Err(ControlError::InvalidDepth { .. })
+    ));
+    let mut bad = obs(&m, 0.5);
+    bad.camera.focal = 0.0;
+    assert!(matches!(
+        law.teach(&bad),
+        Err(ControlError::InvalidCamera { .. })
+    ));
+    law.teach(&obs(&m, 0.5)).unwrap();
+    let empty = RawMoments::default();
+    assert!(matches!(
+        law.step(&obs(&empty, 0.5)),
+        Err(ControlError::ObjectLost { area: 0, .. })
+    ));
+    // A square seen fronto-parallel: alpha is undefined, it cannot be taught.
+    let square = Target::rectangle(Vector3::zeros(), 0.1, 0.1, 0.0, 0.0);
+    let sq = view(
+        &square,
+        &Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.0),
+    );
+    let mut law2 = Sequencer::new(ControlConfig::default());
+    let e = law2.teach(&obs(&sq, 0.5)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ControlError::Feature(_) | ControlError::SingularJacobian { .. }
+        ),
+        "{e}"
+    );
+    // The point law needs the mask and says so.
+    let mut pts = make_law(&ControlConfig {
+        method: Method::Points,
+        ..ControlConfig::default()
+    });
+    assert!(matches!(
+        pts.teach(&obs(&m, 0.5)),
+        Err(ControlError::MaskRequired { .. })
+    ));
+}
+
+#[test]
+fn config_rejects_unknown_keys_and_out_of_range_values_naming_the_key() {
+    let e =
+        ControlConfig::from_toml_str("method = \"thesis\"\n[gains]\nstage2 = -1.0\n").unwrap_err();
+    assert!(e.to_string().contains("gains.stage2"), "{e}");
+    let e = ControlConfig::from_toml_str("c3 = 5.0\n").unwrap_err();
+    assert!(e.to_string().contains("c3"), "{e}");
+    let e = ControlConfig::from_toml_str("[thresholds]\nstage3_s = 0.0\n").unwrap_err();
+    assert!(e.to_string().contains("thresholds.stage3_s"), "{e}");
+    let e = ControlConfig::from_toml_str("method = \"ransac\"\n").unwrap_err();
+    assert!(e.to_string().contains("ransac"), "{e}");
+    let cfg = ControlConfig::from_toml_str("method = \"points\"\nc1 = 4.0\n").unwrap();
+    assert_eq!((cfg.method, cfg.c1, cfg.c2), (Method::Points, 4.0, 10.0));
+    assert_eq!(make_law(&cfg).name(), "points");
+}
+
+#[test]
+fn points_law_converges_on_an_easy_case() {
+    let cfg = ControlConfig {
+        method: Method::Points,
+        ..ControlConfig::default()
+    };
+    let start = Pose::viewing(Vector3::zeros(), 0.55, 0.1, -0.08, 60.0, -40.0, 0.6);
+    let run = rect_obs_run(start, cfg, 1500);
+    run.result.clone().unwrap();
+    let last = run.steps.last().unwrap();
+    assert!(last.converged, "{} steps: {last:?}", run.steps.len());
+    let (dt, dr) = run.final_pose.error_to(&goal_pose());
+    eprintln!(
+        "points: {} steps, pose error {:.2} mm {:.3} deg",
+        run.steps.len(),
+        dt * 1e3,
+        dr
+    );
+    assert!(dt < 5e-3 && dr < 1.0);
+    // e = s - s_d decreases overall.
+    assert!(last.error_norm < 0.05 * run.steps[0].error_norm);
+}
+
+#[test]
+fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
+    // The taught rectangle has 4 corners; a pentagon (one corner cut off, as by an occluder) has 5.
+    let cfg = ControlConfig {
+        method: Method::Points,
+        ..ControlConfig::default()
+    };
+    let mut law = make_law(&cfg);
+    let goal = goal_pose();
+    let mask = rasterize(&rect().image(&goal).unwrap());
+    let m = RawMoments::of_mask(&mask);
+    law.teach(&Observation {
+        moments: &m,
+        mask: Some(&mask),
+        camera: camera(),
+        depth: 0.5,
+    })
+    .unwrap();
+    let mut cut = rect().image(&goal).unwrap();
+    let (a, b) = (cut[0], cut[1]);
+    let c = cut[3];
+    let p1 = (a.0 + 0.3 * (b.0 - a.0), a.1 + 0.3 * (b.1 - a.1));
+    let p2 = (a.0 + 0.3 * (c.0 - a.0), a.1 + 0.3 * (c.1 - a.1));
+    cut.remove(0);
+    cut.insert(0, p1);
+    cut.push(p2);
+    let mask5 = rasterize(&cut);
+    let m5 = RawMoments::of_mask(&mask5);
+    let e = law
+        .step(&Observation {
+            moments: &m5,
+            mask: Some(&mask5),
+            camera: camera(),
+            depth: 0.5,
+        })
+        .unwrap_err();
+    assert_eq!(
+        e,
+        ControlError::CornerCountMismatch {
+            found: 5,
+            taught: 4
+        }
+    );
+    assert!(
+        e.to_string()
+            .contains("5 corners found where 4 were taught")
+    );
+    // The moment law is not stopped by the same view.
+    let mut thesis = Sequencer::new(ControlConfig::default());
+    thesis
+        .teach(&Observation {
+            moments: &m,
+            mask: None,
+            camera: camera(),
+            depth: 0.5,
+        })
+        .unwrap();
+    assert!(
+        thesis
+            .step(&Observation {
+                moments: &m5,
+                mask: None,
+                camera: camera(),
+                depth: 0.5
+            })
+            .is_ok()
+    );
+}
+
+#[test]
+fn star_target_converges_with_the_thesis_sequencer() {
+    // A 5-point star (Table 5-2): alpha of a regular star is undefined, so turn one tip longer.
+    let mut star = Target::star(Vector3::zeros(), 0.05, 0.022, 5, 0.0);
+    star.vertices[0] *= 1.4;
+    let goal = Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.0);
+    let start = Pose::viewing(Vector3::zeros(), 0.3, 0.3, 0.0, -150.0, -100.0, 0.75);
+    let mut law = Sequencer::new(ControlConfig::default());
+    let run = servo_loop(&mut law, &star, goal, start, 0.1, 3000);
+    run.result.clone().unwrap();
+    assert!(run.steps.last().unwrap().converged);
+    assert_stage_order(&run.steps);
+    let (dt, dr) = run.final_pose.error_to(&goal);
+    eprintln!(
+        "star: {} steps, pose error {:.2} mm {:.3} deg",
+        run.steps.len(),
+        dt * 1e3,
+        dr
+    );
+    assert!(dt < 5e-3 && dr < 1.0);
+}
