@@ -81,6 +81,11 @@ impl ThesisFeatures {
         );
         let s11 = m00 * m.get(1, 1) as i128 - m10 * m01;
         let d = m00 * (m.get(2, 0) as i128 - m.get(0, 2) as i128) - (m10 * m10 - m01 * m01);
+        // m00^2 M1 = m00 (m20 + m02) - (m10^2 + m01^2): a single pixel has no spread.
+        let spread = m00 * (m.get(2, 0) as i128 + m.get(0, 2) as i128) - (m10 * m10 + m01 * m01);
+        if spread == 0 {
+            return Err(FeatureError::ZeroSpread);
+        }
         if s11 == 0 && d == 0 {
             return Err(FeatureError::AlphaUndefined);
         }
