@@ -1,10 +1,152 @@
 //! `ibvs preprocess`: runs the front end on an image and writes every stage image.
 
+use anyhow::Context;
+use ibvs::backend::{self, BackendKind};
+use ibvs::vision::{self, FeatureExtractor, Params, Polarity, Stages};
+use image::GrayImage;
+use serde_json::{Map, Value, json};
+use std::path::{Path, PathBuf};
+
+/// Options of the front end shared by `ibvs preprocess` and `ibvs features` (thesis ch. 2).
+#[derive(clap::Args, Debug, Clone)]
+pub struct FrontEndArgs {
+    /// Radius r of the closing disk (step 2); 0 disables the closing.
+    #[arg(long, value_name = "R", default_value_t = 10)]
+    pub radius: u32,
+    /// Radius rs of the speckle-removal disk (step 4); 0 disables it.
+    #[arg(long, value_name = "RS", default_value_t = 2)]
+    pub speckle_radius: u32,
+    /// Which side of Otsu's threshold is the object.
+    #[arg(long, value_enum, default_value_t = Polarity::Dark)]
+    pub object: Polarity,
+    /// Which implementation processes the frame.
+    #[arg(long, value_enum, default_value_t = BackendKind::Auto)]
+    pub backend: BackendKind,
+}
+
+impl FrontEndArgs {
+    /// The library parameters these options stand for.
+    pub fn params(&self) -> Params {
+        Params {
+            radius: self.radius,
+            speckle_radius: self.speckle_radius,
+            polarity: self.object,
+        }
+    }
+
+    /// Opens the chosen backend, printing its notice (e.g. a CPU fallback) once on stderr.
+    pub fn open_backend(&self) -> anyhow::Result<Box<dyn FeatureExtractor>> {
+        let opened = backend::open(self.backend, self.params())?;
+        if let Some(notice) = &opened.notice {
+            eprintln!("note: {notice}");
+        }
+        Ok(opened.extractor)
+    }
+}
+
 /// Arguments of `ibvs preprocess`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// The input frame (PNG, PGM/PPM, BMP, JPEG, TIFF; colour is converted to luma).
+    pub image: PathBuf,
+    /// Folder for closed.png, enhanced.png, binary.png and mask.png (255 = object).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub front_end: FrontEndArgs,
+}
 
-/// Runs `ibvs preprocess`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`ibvs preprocess` is not built yet")
+/// The stage images, in the order the front end produces them, with their file names.
+const STAGE_FILES: [&str; 4] = ["closed.png", "enhanced.png", "binary.png", "mask.png"];
+
+/// Runs `ibvs preprocess`: everything is computed before anything is written, and the images
+/// appear in `--out` only once all of them are written.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let frame = vision::load_gray(&args.image)?;
+    let mut extractor = args.front_end.open_backend()?;
+    let stages = extractor
+        .stages(&frame)
+        .with_context(|| args.image.display().to_string())?;
+    let images: [&GrayImage; 4] = [
+        &stages.closed,
+        &stages.enhanced,
+        &stages.binary,
+        &stages.mask,
+    ];
+    write_atomically(&args.out, &STAGE_FILES, &images)?;
+    let mut report = stage_summary(&args.image, &frame, &stages, extractor.name());
+    report.insert("out".into(), json!(args.out.display().to_string()));
+    println!("{}", Value::Object(report));
+    Ok(())
+}
+
+/// The numbers of a pre-processed frame: `mean`, `gain`, `threshold`, `object_pixels` and more.
+pub fn stage_summary(
+    image: &Path,
+    frame: &GrayImage,
+    stages: &Stages,
+    backend: &str,
+) -> Map<String, Value> {
+    let count = |m: &GrayImage| m.iter().filter(|&&p| p != 0).count();
+    let mut map = Map::new();
+    map.insert("image".into(), json!(image.display().to_string()));
+    map.insert("backend".into(), json!(backend));
+    map.insert("width".into(), json!(frame.width()));
+    map.insert("height".into(), json!(frame.height()));
+    map.insert("sum".into(), json!(stages.gain.sum));
+    map.insert("mean".into(), json!(stages.gain.mean()));
+    map.insert("gain".into(), json!(stages.gain.gain()));
+    map.insert("threshold".into(), json!(stages.threshold));
+    map.insert("binary_pixels".into(), json!(count(&stages.binary)));
+    map.insert("object_pixels".into(), json!(count(&stages.mask)));
+    map
+}
+
+/// Writes `images` as PNG files `names` into `dir`, all or nothing.
+///
+/// The files are written into a temporary folder beside `dir` (same file system), then the
+/// folder is renamed to `dir`, or, when `dir` exists already, each file is renamed into it. A
+/// failure before the renames leaves `dir` untouched and removes the temporary folder.
+pub fn write_atomically(dir: &Path, names: &[&str], images: &[&GrayImage]) -> anyhow::Result<()> {
+    let shown = dir.display();
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!("{shown}: exists and is not a folder");
+    }
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".ibvs-out-")
+        .tempdir_in(parent)
+        .with_context(|| {
+            format!(
+                "{shown}: cannot create a temporary folder in {}",
+                parent.display()
+            )
+        })?;
+    for (name, img) in names.iter().zip(images) {
+        let path = tmp.path().join(name);
+        img.save_with_format(&path, image::ImageFormat::Png)
+            .with_context(|| format!("{shown}: cannot write {name}"))?;
+    }
+    if dir.is_dir() {
+        for name in names {
+            std::fs::rename(tmp.path().join(name), dir.join(name))
+                .with_context(|| format!("{shown}: cannot move {name} into place"))?;
+        }
+    } else {
+        let tmp_path = tmp.keep();
+        // A temporary folder is private (0700); the output folder gets the usual permissions.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o755));
+        }
+        std::fs::rename(&tmp_path, dir).with_context(|| {
+            let _ = std::fs::remove_dir_all(&tmp_path);
+            format!("{shown}: cannot create the folder")
+        })?;
+    }
+    Ok(())
 }

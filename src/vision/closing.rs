@@ -33,6 +33,9 @@ pub fn disk_half_widths(r: u32) -> Vec<u32> {
 
 fn morph(img: &GrayImage, r: u32, dilation: bool) -> GrayImage {
     let (w, h) = img.dimensions();
+    // A disk of radius >= (w - 1) + (h - 1) already covers the whole frame from every pixel, so
+    // a larger radius gives the same result; clamping keeps huge radii cheap and overflow-free.
+    let r = r.min((w.saturating_sub(1)).saturating_add(h.saturating_sub(1)));
     let half = disk_half_widths(r);
     let ri = r as i64;
     let src = img.as_raw();

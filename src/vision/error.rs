@@ -13,6 +13,17 @@ pub enum VisionError {
         /// Frame height in pixels.
         height: u32,
     },
+    /// The frame is larger than [`crate::vision::MAX_SIDE`] on a side, where the exact moments
+    /// of order 6 could overflow 128 bits.
+    #[error("the image is too large ({width}x{height}): at most {max} pixels per side")]
+    TooLarge {
+        /// Frame width in pixels.
+        width: u32,
+        /// Frame height in pixels.
+        height: u32,
+        /// The largest side accepted.
+        max: u32,
+    },
     /// Every pixel is 0, so the mean brightness of eq. 2.7 is 0 and the gain is undefined.
     #[error("the image is all black (mean 0): the brightness gain of eq. 2.7 is undefined")]
     AllBlack,
@@ -36,5 +47,56 @@ pub enum VisionError {
         expected: usize,
         /// Bytes given.
         got: usize,
+    },
+}
+
+/// Why an image file could not be read as a gray frame. Every message names the file.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum LoadError {
+    /// The file does not exist.
+    #[error("{path}: no such file")]
+    Missing {
+        /// The file.
+        path: String,
+    },
+    /// The file exists but cannot be read (permissions, a directory, an I/O error).
+    #[error("{path}: cannot read the file: {reason}")]
+    Unreadable {
+        /// The file.
+        path: String,
+        /// What the operating system said.
+        reason: String,
+    },
+    /// The content is not in a format this build decodes (PNG, PNM, BMP, JPEG, TIFF).
+    #[error("{path}: unsupported image format: {reason}")]
+    Unsupported {
+        /// The file.
+        path: String,
+        /// What the decoder said.
+        reason: String,
+    },
+    /// The content is in a known format but truncated or corrupt.
+    #[error("{path}: truncated or corrupt image: {reason}")]
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What the decoder said.
+        reason: String,
+    },
+    /// Decoding the image would need more memory than the decoder's limits allow.
+    #[error("{path}: the image is too large to decode: {reason}")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// What the decoder said.
+        reason: String,
+    },
+    /// The image decodes but cannot be processed (no pixels, too large).
+    #[error("{path}: {source}")]
+    Frame {
+        /// The file.
+        path: String,
+        /// Why the frame is unusable.
+        source: VisionError,
     },
 }

@@ -53,7 +53,15 @@ impl GainTable {
 }
 
 /// Applies the gain: `E(x) = table[I(x) + C(x)]`.
+///
+/// # Panics
+/// If `img` and `closed` differ in size (the closing never changes the size).
 pub fn enhance(img: &GrayImage, closed: &GrayImage, table: &GainTable) -> GrayImage {
+    assert_eq!(
+        img.dimensions(),
+        closed.dimensions(),
+        "the closed frame must have the size of the frame"
+    );
     let data = img
         .as_raw()
         .iter()

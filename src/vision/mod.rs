@@ -6,15 +6,20 @@
 pub mod closing;
 pub mod error;
 pub mod gain;
+pub mod input;
 pub mod moments;
 pub mod otsu;
 pub mod pipeline;
 pub mod speckle;
 
 pub use closing::{close, dilate, disk_half_widths, erode};
-pub use error::VisionError;
+pub use error::{LoadError, VisionError};
 pub use gain::{GainTable, enhance};
+pub use input::{load_gray, load_mask};
 pub use moments::{CentralMoments, MAX_ORDER, RawMoments};
 pub use otsu::{Polarity, binarize, histogram, otsu_threshold};
-pub use pipeline::{FeatureExtractor, FrameResult, Params, ReferenceExtractor, Stages, preprocess};
+pub use pipeline::{
+    FeatureExtractor, FrameResult, MAX_SIDE, Params, ReferenceExtractor, Stages, check_frame_size,
+    preprocess,
+};
 pub use speckle::open_mask;

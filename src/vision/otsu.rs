@@ -4,7 +4,17 @@ use super::VisionError;
 use image::GrayImage;
 
 /// Which side of the threshold is the object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Polarity {
     /// The object is darker than the background: object = `E <= t` (the thesis' case).
@@ -28,8 +38,10 @@ pub fn histogram(img: &GrayImage) -> [u64; 256] {
 ///
 /// The between-class variance is `(mu_T w0 - mu0)^2 / (w0 (1 - w0))` with normalised weights;
 /// multiplied by `N^2` it is `(S_T n0 - N s0)^2 / (n0 n1)` (counts `n0`, `n1`, sums `s0`, `S_T`),
-/// which is compared between candidates by exact cross-multiplication in `u128`... split in two
-/// 128-bit halves where needed, so no rounding can pick a different `t`.
+/// which is compared between candidates exactly: `num/den > best_num/best_den` as
+/// `num * best_den > best_num * den` in 512-bit integers, so no rounding can pick a different `t`.
+/// Exact for histograms of fewer than 2^56 pixels (every frame this crate accepts, see
+/// [`crate::vision::MAX_SIDE`]).
 ///
 /// ```
 /// let mut h = [0u64; 256];

@@ -56,11 +56,30 @@ pub struct FrameResult {
     pub moments: RawMoments,
 }
 
-fn check_size(img: &GrayImage) -> Result<(), VisionError> {
-    if img.width() == 0 || img.height() == 0 {
-        return Err(VisionError::EmptyImage {
-            width: img.width(),
-            height: img.height(),
+/// The largest frame side accepted. With sides up to 2^15 every term of the exact moment sums
+/// (`m_pq` and their integer shifts, `p + q <= 6`) stays below 2^127, so `u128`/`i128` are exact.
+pub const MAX_SIDE: u32 = 1 << 15;
+
+/// Checks that a frame can be processed: at least one pixel, at most [`MAX_SIDE`] per side.
+///
+/// ```
+/// use ibvs::vision::{VisionError, check_frame_size};
+/// assert!(check_frame_size(&image::GrayImage::new(1, 1)).is_ok());
+/// assert_eq!(
+///     check_frame_size(&image::GrayImage::new(0, 5)),
+///     Err(VisionError::EmptyImage { width: 0, height: 5 })
+/// );
+/// ```
+pub fn check_frame_size(img: &GrayImage) -> Result<(), VisionError> {
+    let (width, height) = img.dimensions();
+    if width == 0 || height == 0 {
+        return Err(VisionError::EmptyImage { width, height });
+    }
+    if width > MAX_SIDE || height > MAX_SIDE {
+        return Err(VisionError::TooLarge {
+            width,
+            height,
+            max: MAX_SIDE,
         });
     }
     Ok(())
@@ -79,7 +98,7 @@ fn check_size(img: &GrayImage) -> Result<(), VisionError> {
 /// assert_eq!(m.area(), 150);
 /// ```
 pub fn preprocess(img: &GrayImage, params: &Params) -> Result<Stages, VisionError> {
-    check_size(img)?;
+    check_frame_size(img)?;
     let gain = GainTable::of_image(img)?;
     let closed = close(img, params.radius);
     let enhanced = super::enhance(img, &closed, &gain);

@@ -1,0 +1,82 @@
+//! Reading frames from image files: every format the `image` crate decodes here (PNG, PNM, BMP,
+//! JPEG, TIFF), colour converted to luma (REFERENCE.md 2.1), with errors that name the file.
+
+use super::{LoadError, check_frame_size};
+use image::{GrayImage, ImageError, ImageReader};
+use std::io::ErrorKind;
+use std::path::Path;
+
+/// Reads an image file as an 8-bit gray frame that the front end can process.
+///
+/// The format is guessed from the content (not the extension); colour is converted to luma.
+/// A missing, unreadable, unsupported, truncated, empty or oversized image is an error naming
+/// the file.
+///
+/// ```
+/// let err = ibvs::vision::load_gray("no/such/frame.png").unwrap_err();
+/// assert_eq!(err.to_string(), "no/such/frame.png: no such file");
+/// ```
+pub fn load_gray(path: impl AsRef<Path>) -> Result<GrayImage, LoadError> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let unreadable = |e: std::io::Error| match e.kind() {
+        ErrorKind::NotFound => LoadError::Missing { path: name.clone() },
+        _ => LoadError::Unreadable {
+            path: name.clone(),
+            reason: e.to_string(),
+        },
+    };
+    // Read the bytes first, so that a directory or a permission problem is reported as such
+    // rather than as a decoding failure.
+    let bytes = std::fs::read(path).map_err(unreadable)?;
+    let reader = ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(unreadable)?;
+    if reader.format().is_none() {
+        return Err(LoadError::Unsupported {
+            path: name,
+            reason: "the content is not PNG, PNM, BMP, JPEG or TIFF".into(),
+        });
+    }
+    let img = reader.decode().map_err(|e| decode_error(&name, e))?;
+    let gray = img.to_luma8();
+    check_frame_size(&gray).map_err(|source| LoadError::Frame { path: name, source })?;
+    Ok(gray)
+}
+
+/// Reads an object mask: any nonzero pixel is object (returned as 255), zero is background.
+///
+/// The same errors as [`load_gray`].
+pub fn load_mask(path: impl AsRef<Path>) -> Result<GrayImage, LoadError> {
+    let mut mask = load_gray(path)?;
+    for p in mask.iter_mut() {
+        if *p != 0 {
+            *p = 255;
+        }
+    }
+    Ok(mask)
+}
+
+fn decode_error(name: &str, e: ImageError) -> LoadError {
+    let path = name.to_string();
+    match e {
+        ImageError::Unsupported(u) => LoadError::Unsupported {
+            path,
+            reason: u.to_string(),
+        },
+        ImageError::IoError(io) if io.kind() == ErrorKind::UnexpectedEof => LoadError::Corrupt {
+            path,
+            reason: "unexpected end of file".into(),
+        },
+        ImageError::Limits(l) => LoadError::TooLarge {
+            path,
+            reason: l.to_string(),
+        },
+        // Decoding and parameter errors (bad headers, zero dimensions, short data) and other
+        // I/O errors while decoding all mean the content is not a valid image.
+        other => LoadError::Corrupt {
+            path,
+            reason: other.to_string(),
+        },
+    }
+}
