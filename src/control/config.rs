@@ -30,14 +30,14 @@ impl Method {
     }
 }
 
-/// Which interaction matrix the point-based law uses.
+/// Where a law evaluates its interaction matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
-pub enum PointsJacobian {
-    /// Computed at the current corners with the current depth estimate.
+pub enum JacobianAt {
+    /// At the current view with the current depth estimate.
     #[default]
     Current,
-    /// Computed once at the taught corners with the taught depth.
+    /// Once, at the taught view with the taught depth.
     Desired,
 }
 
@@ -99,11 +99,11 @@ impl Default for Thresholds {
         Self {
             stage2_px: 3.0,
             stage3_centroid_px: 1.0,
-            stage3_s: 5e-4,
+            stage3_s: 1e-4,
             stage4_centroid_px: 0.5,
             stage4_area_rel: 2e-3,
             stage4_alpha_deg: 0.1,
-            tahri: 5e-4,
+            tahri: 2e-5,
             points_px: 0.5,
         }
     }
@@ -133,7 +133,14 @@ pub struct ControlConfig {
     /// Fewer object pixels than this is "object lost".
     pub min_area_px: u64,
     /// Interaction matrix of the point law.
-    pub points_jacobian: PointsJacobian,
+    pub points_jacobian: JacobianAt,
+    /// Interaction matrix of stage 3: the thesis' constant one of the desired pose (eq. 4.9), or
+    /// the current view's (fronto-parallel at the depth estimate).
+    pub stage3_jacobian: JacobianAt,
+    /// Stage 4 moves with `vx, vy, vz, wz` only, so that its centroid corrections cannot tilt
+    /// the camera that stage 3 has levelled (`sx, sy` are invariant to those motions at a
+    /// fronto-parallel view). `false`: the thesis' `J4^+` over all six columns.
+    pub stage4_keep_tilt: bool,
     /// Douglas-Peucker tolerance for the corner detector (px).
     pub corner_tolerance_px: f64,
 }
@@ -150,7 +157,9 @@ impl Default for ControlConfig {
             max_linear_speed: 0.25,
             max_angular_speed: 1.0,
             min_area_px: 50,
-            points_jacobian: PointsJacobian::Current,
+            points_jacobian: JacobianAt::Current,
+            stage3_jacobian: JacobianAt::Current,
+            stage4_keep_tilt: false,
             corner_tolerance_px: 3.0,
         }
     }

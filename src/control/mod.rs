@@ -8,16 +8,17 @@
 pub mod config;
 pub mod corners;
 pub mod error;
-pub mod jacobian;
 pub mod law;
 pub mod points;
 pub mod sequencer;
+pub mod tahri;
 
-pub use config::{ControlConfig, Gains, Method, PointsJacobian, Thresholds};
+pub use config::{ControlConfig, Gains, JacobianAt, Method, Thresholds};
 pub use error::ControlError;
 pub use law::{CameraModel, Observation, ServoLaw, Step};
 pub use points::PointsLaw;
 pub use sequencer::Sequencer;
+pub use tahri::TahriLaw;
 
 /// The law the configuration selects, not yet taught. Validate the configuration first
 /// ([`ControlConfig::validate`]; [`ControlConfig::from_toml_str`] does it).
@@ -25,6 +26,6 @@ pub fn make_law(cfg: &ControlConfig) -> Box<dyn ServoLaw> {
     match cfg.method {
         Method::Thesis => Box::new(Sequencer::new(*cfg)),
         Method::Points => Box::new(PointsLaw::new(*cfg)),
-        Method::Tahri => Box::new(Sequencer::new(*cfg)),
+        Method::Tahri => Box::new(TahriLaw::new(*cfg)),
     }
 }

@@ -8,9 +8,9 @@
 //! [`ControlError::CornerCountMismatch`].
 
 use super::corners::{Pt, detect_corners};
-use super::jacobian::point_interaction;
 use super::law::{saturate, servo, twist_of};
-use super::{ControlConfig, ControlError, Observation, PointsJacobian, ServoLaw, Step};
+use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
+use crate::features::points::interaction as point_interaction;
 use nalgebra::{DMatrix, DVector, Vector6};
 
 /// Point-based servoing on the mask's corners.
@@ -120,16 +120,16 @@ impl ServoLaw for PointsLaw {
             return Ok(common(Vector6::zeros(), true));
         }
         let (pts, z) = match self.cfg.points_jacobian {
-            PointsJacobian::Current => (&cur, obs.depth),
-            PointsJacobian::Desired => (&taught, z_d),
+            JacobianAt::Current => (&cur, obs.depth),
+            JacobianAt::Desired => (&taught, z_d),
         };
         let n = pts.len();
         let mut j = DMatrix::zeros(2 * n, 6);
         for (k, p) in pts.iter().enumerate() {
-            let r = point_interaction(p.0, p.1, obs.camera.focal, z);
+            let r = point_interaction(p.0, p.1, obs.camera.focal, z)?;
             for c in 0..6 {
-                j[(2 * k, c)] = r[0][c];
-                j[(2 * k + 1, c)] = r[1][c];
+                j[(2 * k, c)] = r[(0, c)];
+                j[(2 * k + 1, c)] = r[(1, c)];
             }
         }
         let u = servo("points", &j, &e, self.cfg.gains.points, self.cfg.damping)?;

@@ -4,16 +4,20 @@
 //!    with the taught depth and the stage-3 Jacobian at the desired pose.
 //! 2. Centring with translation only: the points `G, G+(c1,c1), G+(c2,-c2)` are driven onto
 //!    `C = (0,0), (c1,c1), (c2,-c2)` by `u2 = -k2 [J_t 0]^+ e2` (eq. 4.7).
-//! 3. `(xg, yg, sx, sy)` with the constant Jacobian of the desired pose (eq. 4.9).
-//! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11).
+//! 3. `(xg, yg, sx, sy)` with the constant Jacobian of the desired pose (eq. 4.9), or, by
+//!    default, the current view's (see [`ControlConfig::stage3_jacobian`]: from a far, tilted,
+//!    turned start the desired-pose matrix rotates the object out of view).
+//! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11), by default without the `wx, wy`
+//!    columns ([`ControlConfig::stage4_keep_tilt`]).
 //!
 //! A stage hands over when its rule holds (eq. 4.8, 4.10, 4.12, see [`Thresholds`]); the
 //! switch and the new stage's first twist happen in the same step.
 
-use super::jacobian::{Plane, point_translation, thesis_interaction};
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
-use super::{CameraModel, ControlConfig, ControlError, Observation, ServoLaw, Step, Thresholds};
-use crate::features::ThesisFeatures;
+use super::{
+    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step, Thresholds,
+};
+use crate::features::{Plane, ThesisFeatures, points};
 use crate::vision::CentralMoments;
 use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 use std::f64::consts::PI;
@@ -63,7 +67,8 @@ impl Sequencer {
     ) -> Result<(), ControlError> {
         check_depth(depth)?;
         camera.check()?;
-        let (s, jacobian) = thesis_interaction(mu, &camera, &Plane::fronto_parallel(depth))?;
+        let s = ThesisFeatures::from_central(mu, camera.u0, camera.v0)?;
+        let jacobian = thesis_jacobian(mu, &camera, depth)?;
         let desired = s.to_array();
         ensure_finite("desired features", &desired)?;
         // The stage-3 matrix is fixed for the whole run: a rank loss here (a square has
@@ -117,10 +122,11 @@ impl Sequencer {
                         .into_iter()
                         .enumerate()
                     {
-                        let r = point_translation(x, y, camera.focal, depth);
+                        // [J_t 0]: the translational columns of the point rows (eq. 4.4).
+                        let r = points::interaction(x, y, camera.focal, depth)?;
                         for c in 0..3 {
-                            j[(2 * p, c)] = r[0][c];
-                            j[(2 * p + 1, c)] = r[1][c];
+                            j[(2 * p, c)] = r[(0, c)];
+                            j[(2 * p + 1, c)] = r[(1, c)];
                         }
                     }
                     (servo("stage 2", &j, &e2, k.stage2, self.cfg.damping)?, norm)
@@ -132,7 +138,12 @@ impl Sequencer {
                         switched = true;
                         continue;
                     }
-                    let j = select_rows(&taught.jacobian, &STAGE3_ROWS);
+                    let j = match self.cfg.stage3_jacobian {
+                        JacobianAt::Desired => select_rows(&taught.jacobian, &STAGE3_ROWS),
+                        JacobianAt::Current => {
+                            select_rows(&thesis_jacobian(mu, &camera, depth)?, &STAGE3_ROWS)
+                        }
+                    };
                     (
                         servo("stage 3", &j, &e3, k.stage3, self.cfg.damping)?,
                         e3.norm(),
@@ -155,8 +166,12 @@ impl Sequencer {
                     if alpha_undefined {
                         return Err(crate::features::FeatureError::AlphaUndefined.into());
                     }
-                    let (_, jac) = thesis_interaction(mu, &camera, &Plane::fronto_parallel(depth))?;
-                    let j = select_rows(&jac, &STAGE4_ROWS);
+                    let jac = thesis_jacobian(mu, &camera, depth)?;
+                    let mut j = select_rows(&jac, &STAGE4_ROWS);
+                    if self.cfg.stage4_keep_tilt {
+                        j.column_mut(3).fill(0.0);
+                        j.column_mut(4).fill(0.0);
+                    }
                     (
                         servo("stage 4", &j, &e4, k.stage4, self.cfg.damping)?,
                         e4.norm(),
@@ -181,6 +196,23 @@ impl Sequencer {
             });
         }
     }
+}
+
+/// The thesis Jacobian for an object plane parallel to the image at `depth`: the thesis'
+/// hypothesis once stage 3 has levelled the camera (and at the taught pose).
+fn thesis_jacobian(
+    mu: &CentralMoments,
+    camera: &CameraModel,
+    depth: f64,
+) -> Result<Matrix6<f64>, ControlError> {
+    let plane = Plane::fronto_parallel(depth)?;
+    Ok(ThesisFeatures::interaction(
+        mu,
+        camera.u0,
+        camera.v0,
+        camera.focal,
+        &plane,
+    )?)
 }
 
 fn check_depth(depth: f64) -> Result<(), ControlError> {

@@ -1,0 +1,95 @@
+//! Tahri and Chaumette's single-stage moment law (ViSP `vpFeatureMomentCommon` features):
+//! `s = (xn, yn, an, alpha, r1, r2)` with `r1, r2 = Sx, Sy` for a symmetric object or `C4, C6`
+//! otherwise, the on-line interaction matrix of a fronto-parallel plane at the depth estimate,
+//! `u = -k L^+ e` with `e = s - s_d`.
+
+use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
+use super::sequencer::central_of;
+use super::{ControlConfig, ControlError, Observation, ServoLaw, Step};
+use crate::features::{NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference};
+use nalgebra::{DMatrix, DVector, Vector6};
+use std::f64::consts::PI;
+
+/// The Tahri-Chaumette law. [`Step::stage`] is always 1.
+#[derive(Debug, Clone)]
+pub struct TahriLaw {
+    cfg: ControlConfig,
+    taught: Option<(TahriReference, [f64; 6])>,
+}
+
+impl TahriLaw {
+    /// A law that still has to be taught.
+    pub fn new(cfg: ControlConfig) -> Self {
+        Self { cfg, taught: None }
+    }
+
+    fn moments(&self, obs: &Observation) -> Result<NormalizedMoments, ControlError> {
+        obs.check()?;
+        let mu = central_of(obs, self.cfg.min_area_px)?;
+        let c = obs.camera;
+        Ok(NormalizedMoments::from_pixels(&mu, c.u0, c.v0, c.focal)?)
+    }
+}
+
+impl ServoLaw for TahriLaw {
+    fn name(&self) -> &str {
+        "tahri"
+    }
+
+    fn teach(&mut self, obs: &Observation) -> Result<(), ControlError> {
+        let nm = self.moments(obs)?;
+        let reference = TahriReference::of_desired(&nm, obs.depth)?;
+        let s = TahriFeatures::from_moments(&nm, &reference)?.to_array();
+        ensure_finite("desired Tahri features", &s)?;
+        // Rank at the goal: a law that cannot move from the goal's neighbourhood is useless.
+        let l = TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
+        servo(
+            "tahri (desired pose)",
+            &DMatrix::from_fn(6, 6, |r, c| l[(r, c)]),
+            &DVector::zeros(6),
+            1.0,
+            0.0,
+        )?;
+        self.taught = Some((reference, s));
+        Ok(())
+    }
+
+    fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
+        let (reference, desired) = self.taught.clone().ok_or(ControlError::NotTaught)?;
+        let nm = self.moments(obs)?;
+        let f = TahriFeatures::from_moments(&nm, &reference)?;
+        let current = f.to_array();
+        ensure_finite("Tahri features", &current)?;
+        let mut errors: Vec<f64> = current.iter().zip(&desired).map(|(c, d)| c - d).collect();
+        // Alpha is defined modulo pi, or modulo 2 pi once third-order moments disambiguate it.
+        let period = if f.pair == TahriPair::SxSy {
+            PI
+        } else {
+            2.0 * PI
+        };
+        errors[3] = wrap_angle(errors[3], period);
+        let e = DVector::from_column_slice(&errors);
+        let mut step = Step {
+            twist: Vector6::zeros(),
+            stage: 1,
+            features: current.to_vec(),
+            desired: desired.to_vec(),
+            errors: errors.clone(),
+            error_norm: e.norm(),
+            converged: errors.iter().all(|x| x.abs() <= self.cfg.thresholds.tahri),
+            switched: false,
+        };
+        if step.converged {
+            return Ok(step);
+        }
+        let l = TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
+        let j = DMatrix::from_fn(6, 6, |r, c| l[(r, c)]);
+        let u = servo("tahri", &j, &e, self.cfg.gains.tahri, self.cfg.damping)?;
+        step.twist = saturate(
+            twist_of(&u),
+            self.cfg.max_linear_speed,
+            self.cfg.max_angular_speed,
+        );
+        Ok(step)
+    }
+}
