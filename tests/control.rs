@@ -159,54 +159,9 @@ fn rasterize(poly: &[(f64, f64)]) -> GrayImage {
     img
 }
 
-fn binom(n: usize, k: usize) -> f64 {
-    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
-}
-
-/// Exact moments of a polygon by Green's theorem, orientation normalized (m00 > 0).
-fn polygon_moments(poly: &[(f64, f64)], p: usize, q: usize) -> f64 {
-    let n = poly.len();
-    let mut s = 0.0;
-    for i in 0..n {
-        let (x0, y0) = poly[i];
-        let (x1, y1) = poly[(i + 1) % n];
-        let cross = x0 * y1 - x1 * y0;
-        let mut inner = 0.0;
-        for k in 0..=p {
-            for l in 0..=q {
-                inner += binom(k + l, l)
-                    * binom(p + q - k - l, q - l)
-                    * x1.powi(k as i32)
-                    * x0.powi((p - k) as i32)
-                    * y1.powi(l as i32)
-                    * y0.powi((q - l) as i32);
-            }
-        }
-        s += cross * inner;
-    }
-    s / ((p + q + 2) as f64 * (p + q + 1) as f64 * binom(p + q, p))
-}
-
-/// Exact central moments of a polygon (pixel coordinates), as the controller's input type.
+/// Exact central moments of a polygon (pixel coordinates, Green's theorem).
 fn polygon_central(poly: &[(f64, f64)]) -> CentralMoments {
-    let sign = polygon_moments(poly, 0, 0).signum();
-    let m00 = sign * polygon_moments(poly, 0, 0);
-    let ug = sign * polygon_moments(poly, 1, 0) / m00;
-    let vg = sign * polygon_moments(poly, 0, 1) / m00;
-    let shifted: Vec<(f64, f64)> = poly.iter().map(|&(x, y)| (x - ug, y - vg)).collect();
-    let mut mu = [[0.0; 7]; 7];
-    for i in 0..7 {
-        for j in 0..7 - i {
-            mu[i][j] = sign * polygon_moments(&shifted, i, j);
-        }
-    }
-    mu[1][0] = 0.0;
-    mu[0][1] = 0.0;
-    CentralMoments {
-        mu,
-        centroid: (ug, vg),
-        m00,
-    }
+    ibvs::features::polygon::central_moments(poly).unwrap()
 }
 
 struct Run {

@@ -55,7 +55,7 @@ impl ServoLaw for TahriLaw {
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
-        let (reference, desired) = self.taught.clone().ok_or(ControlError::NotTaught)?;
+        let (reference, desired) = self.taught.ok_or(ControlError::NotTaught)?;
         let nm = self.moments(obs)?;
         let f = TahriFeatures::from_moments(&nm, &reference)?;
         let current = f.to_array();
