@@ -137,10 +137,12 @@ pub struct ControlConfig {
     /// Interaction matrix of stage 3: the thesis' constant one of the desired pose (eq. 4.9), or
     /// the current view's (fronto-parallel at the depth estimate).
     pub stage3_jacobian: JacobianAt,
-    /// Stage 4 moves with `vx, vy, vz, wz` only, so that its centroid corrections cannot tilt
-    /// the camera that stage 3 has levelled (`sx, sy` are invariant to those motions at a
-    /// fronto-parallel view). `false`: the thesis' `J4^+` over all six columns.
-    pub stage4_keep_tilt: bool,
+    /// Stage 4 also keeps regulating `sx, sy` (all six features, on-line 6x6 Jacobian) and ends
+    /// only when they too are within `thresholds.stage3_s`. Far from the goal `sx, sy` can be
+    /// nearly blind to one tilt direction (they come from perspective alone for a symmetric
+    /// object), so stage 3 may end still tilted; near the goal the tilt shows again and this
+    /// removes it. `false`: the thesis' stage 4 on `(xg, yg, a, alpha)` only.
+    pub stage4_holds_tilt: bool,
     /// Douglas-Peucker tolerance for the corner detector (px).
     pub corner_tolerance_px: f64,
 }
@@ -159,7 +161,7 @@ impl Default for ControlConfig {
             min_area_px: 50,
             points_jacobian: JacobianAt::Current,
             stage3_jacobian: JacobianAt::Current,
-            stage4_keep_tilt: false,
+            stage4_holds_tilt: true,
             corner_tolerance_px: 3.0,
         }
     }

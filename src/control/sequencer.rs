@@ -7,8 +7,8 @@
 //! 3. `(xg, yg, sx, sy)` with the constant Jacobian of the desired pose (eq. 4.9), or, by
 //!    default, the current view's (see [`ControlConfig::stage3_jacobian`]: from a far, tilted,
 //!    turned start the desired-pose matrix rotates the object out of view).
-//! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11), by default without the `wx, wy`
-//!    columns ([`ControlConfig::stage4_keep_tilt`]).
+//! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11); by default `sx, sy` stay
+//!    regulated too ([`ControlConfig::stage4_holds_tilt`]).
 //!
 //! A stage hands over when its rule holds (eq. 4.8, 4.10, 4.12, see [`Thresholds`]); the
 //! switch and the new stage's first twist happen in the same step.
@@ -42,6 +42,7 @@ pub struct Sequencer {
 /// Rows of the thesis feature vector each stage regulates.
 const STAGE3_ROWS: [usize; 4] = [0, 1, 4, 5];
 const STAGE4_ROWS: [usize; 4] = [0, 1, 2, 3];
+const ALL_ROWS: [usize; 6] = [0, 1, 2, 3, 4, 5];
 
 impl Sequencer {
     /// A sequencer that still has to be taught.
@@ -150,8 +151,16 @@ impl Sequencer {
                     )
                 }
                 _ => {
-                    let e4 = DVector::from_iterator(4, STAGE4_ROWS.iter().map(|&r| errors[r]));
-                    if stage4_done(&e4, desired[2], &t) {
+                    let rows: &[usize] = if self.cfg.stage4_holds_tilt {
+                        &ALL_ROWS
+                    } else {
+                        &STAGE4_ROWS
+                    };
+                    let e4 = DVector::from_iterator(rows.len(), rows.iter().map(|&r| errors[r]));
+                    let e_main = DVector::from_iterator(4, STAGE4_ROWS.iter().map(|&r| errors[r]));
+                    let tilt_ok = !self.cfg.stage4_holds_tilt
+                        || (errors[4].abs() <= t.stage3_s && errors[5].abs() <= t.stage3_s);
+                    if stage4_done(&e_main, desired[2], &t) && tilt_ok {
                         return Ok(Step {
                             twist: Vector6::zeros(),
                             stage: 4,
@@ -167,11 +176,7 @@ impl Sequencer {
                         return Err(crate::features::FeatureError::AlphaUndefined.into());
                     }
                     let jac = thesis_jacobian(mu, &camera, depth)?;
-                    let mut j = select_rows(&jac, &STAGE4_ROWS);
-                    if self.cfg.stage4_keep_tilt {
-                        j.column_mut(3).fill(0.0);
-                        j.column_mut(4).fill(0.0);
-                    }
+                    let j = select_rows(&jac, rows);
                     (
                         servo("stage 4", &j, &e4, k.stage4, self.cfg.damping)?,
                         e4.norm(),
