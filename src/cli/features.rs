@@ -2,7 +2,9 @@
 
 use super::preprocess::FrontEndArgs;
 use anyhow::Context;
-use ibvs::features::ThesisFeatures;
+use ibvs::features::{
+    NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference, ThesisFeatures,
+};
 use ibvs::vision::{self, CentralMoments, MAX_ORDER, RawMoments};
 use serde_json::{Map, Value, json};
 use std::path::PathBuf;
@@ -21,8 +23,48 @@ pub struct Args {
     /// Print one JSON object instead of a short summary.
     #[arg(long)]
     pub json: bool,
+    /// Focal length in pixels (square pixels): needed for `features.tahri` and the interaction
+    /// matrices.
+    #[arg(long, value_name = "F")]
+    pub focal: Option<f64>,
+    /// Depth of a fronto-parallel object in metres (the plane 1/Z = 1/depth).
+    #[arg(long, value_name = "Z", conflicts_with = "plane")]
+    pub depth: Option<f64>,
+    /// Object plane 1/Z = A x + B y + C in normalized coordinates (x = (u - u0)/F), in 1/m.
+    #[arg(long, value_name = "A,B,C", value_parser = parse_plane, allow_hyphen_values = true)]
+    pub plane: Option<(f64, f64, f64)>,
+    /// Which feature sets get an interaction matrix (and, for tahri, features).
+    #[arg(long, value_enum, default_value_t = FeatureSet::All)]
+    pub set: FeatureSet,
+    /// Reference area a* of the Tahri-Chaumette set, normalized units (pixel area / F^2);
+    /// default: the current area.
+    #[arg(long, value_name = "A0")]
+    pub ref_area: Option<f64>,
+    /// Reference depth Z* of the Tahri-Chaumette set in metres (default 1, as ViSP).
+    #[arg(long, value_name = "Z0", default_value_t = 1.0)]
+    pub ref_depth: f64,
     #[command(flatten)]
     pub front_end: FrontEndArgs,
+}
+
+/// The feature sets `--set` selects.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FeatureSet {
+    /// The thesis' `[xg, yg, a, alpha, sx, sy]` (pixels).
+    Thesis,
+    /// Tahri-Chaumette `[xn, yn, an, alpha, Sx|C4, Sy|C6]` (normalized, as ViSP).
+    Tahri,
+    /// Both.
+    All,
+}
+
+impl FeatureSet {
+    fn thesis(self) -> bool {
+        self != FeatureSet::Tahri
+    }
+    fn tahri(self) -> bool {
+        self != FeatureSet::Thesis
+    }
 }
 
 /// What the front end measured on one image: everything the features are computed from.
@@ -99,9 +141,96 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
     let (u0, v0) = m.principal;
     let thesis = ThesisFeatures::from_raw(&m.moments, u0, v0).with_context(|| name.clone())?;
     features.insert("thesis".into(), thesis_json(&thesis));
-    // Further feature sets (and the quantities they need, such as depth) go into `features` here.
+    let camera = camera(args)?;
+    let mut interaction = Map::new();
+    if let Some((focal, plane)) = camera {
+        let set = args.set;
+        let normalized = NormalizedMoments::from_pixels(&m.central, u0, v0, focal)
+            .with_context(|| name.clone())?;
+        if set.tahri() {
+            let area = args.ref_area.unwrap_or(normalized.m00);
+            let reference =
+                TahriReference::new(area, args.ref_depth).context("--ref-area/--ref-depth")?;
+            let f = TahriFeatures::from_moments(&normalized, &reference)
+                .with_context(|| format!("{name}: Tahri-Chaumette features"))?;
+            features.insert("tahri".into(), tahri_json(&f, &reference));
+            if let Some(plane) = plane {
+                let l = TahriFeatures::interaction(&normalized, &reference, &plane)
+                    .with_context(|| format!("{name}: Tahri-Chaumette interaction"))?;
+                interaction.insert("tahri".into(), matrix_json(&l));
+            }
+        }
+        if let (true, Some(plane)) = (set.thesis(), plane) {
+            let l = ThesisFeatures::interaction_from_raw(&m.moments, u0, v0, focal, &plane)
+                .with_context(|| format!("{name}: thesis interaction"))?;
+            interaction.insert("thesis".into(), matrix_json(&l));
+        }
+        if let Some(plane) = plane {
+            out.insert("focal".into(), json!(focal));
+            out.insert("plane".into(), json!([plane.a, plane.b, plane.c]));
+        }
+    }
     out.insert("features".into(), Value::Object(features));
+    if !interaction.is_empty() {
+        out.insert("interaction".into(), Value::Object(interaction));
+    }
     Ok(out)
+}
+
+/// The focal length and, when a depth or plane is given, the object plane; prints once on
+/// stderr why no interaction matrix is computed otherwise.
+fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
+    let plane = match (args.depth, args.plane) {
+        (Some(z), _) => Some(Plane::fronto_parallel(z).with_context(|| format!("--depth {z}"))?),
+        (None, Some((a, b, c))) => {
+            Some(Plane::new(a, b, c).with_context(|| format!("--plane {a},{b},{c}"))?)
+        }
+        (None, None) => None,
+    };
+    let Some(focal) = args.focal else {
+        eprintln!(
+            "note: no interaction matrices (and no Tahri-Chaumette features): they need --focal F and --depth Z or --plane A,B,C"
+        );
+        return Ok(None);
+    };
+    if !(focal.is_finite() && focal > 0.0) {
+        anyhow::bail!("--focal {focal}: the focal length must be a finite number of pixels > 0");
+    }
+    if plane.is_none() {
+        eprintln!(
+            "note: no interaction matrices: they need --depth Z or --plane A,B,C besides --focal"
+        );
+    }
+    Ok(Some((focal, plane)))
+}
+
+/// A matrix as an array of rows.
+pub fn matrix_json(l: &nalgebra::Matrix6<f64>) -> Value {
+    Value::Array(
+        (0..6)
+            .map(|r| json!((0..6).map(|c| l[(r, c)]).collect::<Vec<f64>>()))
+            .collect(),
+    )
+}
+
+/// The Tahri-Chaumette features (normalized units) as a JSON object; the last two are
+/// `sx, sy` or `c4, c6` after `pair`.
+pub fn tahri_json(f: &TahriFeatures, r: &TahriReference) -> Value {
+    let (k1, k2, pair) = match f.pair {
+        TahriPair::SxSy => ("sx", "sy", "sxsy"),
+        TahriPair::C4C6 => ("c4", "c6", "c4c6"),
+    };
+    let mut map = Map::new();
+    map.insert("xn".into(), json!(f.xn));
+    map.insert("yn".into(), json!(f.yn));
+    map.insert("an".into(), json!(f.an));
+    map.insert("alpha".into(), json!(f.alpha));
+    map.insert(k1.into(), json!(f.r1));
+    map.insert(k2.into(), json!(f.r2));
+    map.insert("pair".into(), json!(pair));
+    map.insert("ref_area".into(), json!(r.area));
+    map.insert("ref_depth".into(), json!(r.depth));
+    Value::Object(map)
 }
 
 /// Every raw moment `m{p}{q}` with `p + q <= 6` as an exact JSON integer.
@@ -171,7 +300,38 @@ fn summary(args: &Args, m: &Measurement, out: &Map<String, Value>) -> String {
             }
         }
     }
+    if let Some(Value::Object(sets)) = out.get("interaction") {
+        for (set, rows) in sets {
+            s += &format!("interaction.{set} (columns vx vy vz wx wy wz):\n");
+            for row in rows.as_array().into_iter().flatten() {
+                let cells: Vec<String> = row
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|v| format!("{:>13.6e}", v.as_f64().unwrap_or(f64::NAN)))
+                    .collect();
+                s += &format!("  {}\n", cells.join(" "));
+            }
+        }
+    }
     s
+}
+
+/// Parses `A,B,C` (three finite numbers).
+fn parse_plane(text: &str) -> Result<(f64, f64, f64), String> {
+    let bad = || format!("`{text}` is not A,B,C (three finite numbers separated by commas)");
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut v = [0f64; 3];
+    for (k, p) in parts.iter().enumerate() {
+        v[k] = p.trim().parse().map_err(|_| bad())?;
+        if !v[k].is_finite() {
+            return Err(bad());
+        }
+    }
+    Ok((v[0], v[1], v[2]))
 }
 
 /// Parses `U0,V0` (two finite numbers).

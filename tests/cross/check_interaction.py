@@ -189,7 +189,7 @@ def tahri(mu, xg, yg, m00, A, B, C, a_star, z_star, symmetric):
     r = [np.real(v) for v in fn(*vals)]
     Lr = [np.zeros(6), np.zeros(6)]
     for k, key in enumerate(keys):
-        h = 1e-30 * max(abs(vals[k]), 1e-300)
+        h = 1e-120  # complex step: no cancellation, so any tiny step is exact
         z = list(vals)
         z[k] = vals[k] + 1j * h
         out = fn(*z)
@@ -233,7 +233,11 @@ def main():
                 a_star = ft.get("ref_area", m00)
                 pf, pl = tahri(mu, xg, yg, m00, A, B, C, a_star, 0.8, symmetric)
                 e_k = rel(np.array(out["interaction"]["tahri"]), pl)
-                e_f = max(abs(ft[k] - pf[k]) / max(abs(pf[k]), 1e-300) for k in pf)
+                # Relative, with a floor of 1e-9 for features that are 0 (Sx, Sy of a centrally
+                # symmetric mask: exact 0 from integer moments, round-off here).
+                e_f = max(abs(ft[k] - pf[k]) / max(abs(pf[k]), 1e-9) for k in pf)
+                if e_f > 1e-6:
+                    print("   features", {k: (ft[k], pf[k]) for k in pf})
                 worst["thesis"] = max(worst["thesis"], e_t)
                 worst["tahri"] = max(worst["tahri"], e_k)
                 worst["features.tahri"] = max(worst["features.tahri"], e_f)
