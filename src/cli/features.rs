@@ -25,10 +25,15 @@ pub struct Args {
     pub json: bool,
     /// Focal length in pixels (square pixels): needed for `features.tahri` and the interaction
     /// matrices.
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_hyphen_values = true)]
     pub focal: Option<f64>,
     /// Depth of a fronto-parallel object in metres (the plane 1/Z = 1/depth).
-    #[arg(long, value_name = "Z", conflicts_with = "plane")]
+    #[arg(
+        long,
+        value_name = "Z",
+        conflicts_with = "plane",
+        allow_hyphen_values = true
+    )]
     pub depth: Option<f64>,
     /// Object plane 1/Z = A x + B y + C in normalized coordinates (x = (u - u0)/F), in 1/m.
     #[arg(long, value_name = "A,B,C", value_parser = parse_plane, allow_hyphen_values = true)]
@@ -38,10 +43,15 @@ pub struct Args {
     pub set: FeatureSet,
     /// Reference area a* of the Tahri-Chaumette set, normalized units (pixel area / F^2);
     /// default: the current area.
-    #[arg(long, value_name = "A0")]
+    #[arg(long, value_name = "A0", allow_hyphen_values = true)]
     pub ref_area: Option<f64>,
     /// Reference depth Z* of the Tahri-Chaumette set in metres (default 1, as ViSP).
-    #[arg(long, value_name = "Z0", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "Z0",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
     pub ref_depth: f64,
     #[command(flatten)]
     pub front_end: FrontEndArgs,
