@@ -310,7 +310,7 @@ fn thesis_sequencer_converges_from_task1_like_start() {
     // (`stage4_holds_tilt`). Without that the run ends about 29 mm and 3.3 deg off.
     assert!(dt < 5e-3 && dr < 1.0, "pose error {dt} m {dr} deg");
     let mut thesis_only = Sequencer::new(ControlConfig {
-        stage4_holds_tilt: false,
+        stage4_tilt: ibvs::control::Stage4Tilt::Free,
         ..ControlConfig::default()
     });
     let run = servo_loop(&mut thesis_only, &rect(), goal_pose(), start, 0.1, 3000);
@@ -709,4 +709,34 @@ fn tahri_law_converges_on_an_easy_case() {
     // Measured: about 9 mm and 1.0 deg with every feature error within 2e-5: the same
     // shift-rotation ambiguity as the point law (0.5 m x 1.0 deg = 8.7 mm).
     assert!(dt < 0.015 && dr < 2.0, "pose error {dt} m {dr} deg");
+}
+
+#[test]
+fn stage3_with_the_desired_pose_jacobian_eq_4_9() {
+    // The thesis' constant stage-3 matrix works from a moderate start ...
+    let cfg = ControlConfig {
+        stage3_jacobian: ibvs::control::JacobianAt::Desired,
+        ..ControlConfig::default()
+    };
+    let start = Pose::viewing(Vector3::zeros(), 1.2, 0.35, 0.0, -60.0, 40.0, 0.45);
+    let run = rect_obs_run(start, cfg, 3000);
+    run.result.clone().unwrap();
+    assert!(run.steps.last().unwrap().converged);
+    assert_stage_order(&run.steps);
+    let (dt, dr) = run.final_pose.error_to(&goal_pose());
+    eprintln!(
+        "desired-pose stage 3: pose error {:.2} mm {:.3} deg",
+        dt * 1e3,
+        dr
+    );
+    assert!(dt < 5e-3 && dr < 1.0);
+    // ... but from the far, tilted, turned task-1 start it turns the object out of the image,
+    // which is why the current view's matrix is the default.
+    let far = Pose::viewing(Vector3::zeros(), 0.0, 0.0, -0.52, -278.0, -200.0, 1.0);
+    let run = rect_obs_run(far, cfg, 3000);
+    assert!(
+        matches!(run.result, Err(ControlError::ObjectLost { .. })),
+        "{:?}",
+        run.result
+    );
 }

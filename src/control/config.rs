@@ -41,6 +41,21 @@ pub enum JacobianAt {
     Desired,
 }
 
+/// How stage 4 treats the camera's tilt (`wx, wy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage4Tilt {
+    /// The thesis: `J4^+` over all six columns; the tilt may drift and is not checked.
+    Free,
+    /// Move with `vx, vy, vz, wz` only, so the tilt left by stage 3 is kept.
+    Hold,
+    /// Keep regulating `sx, sy` too (on-line 6x6 Jacobian) and end only when they are within
+    /// `thresholds.stage3_s`. Far from the goal `sx, sy` can be nearly blind to one tilt
+    /// direction, so stage 3 may end still tilted; near the goal the tilt shows again.
+    #[default]
+    Regulate,
+}
+
 /// Proportional gains `k` of `u = -k J^+ e` (1/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -137,12 +152,8 @@ pub struct ControlConfig {
     /// Interaction matrix of stage 3: the thesis' constant one of the desired pose (eq. 4.9), or
     /// the current view's (fronto-parallel at the depth estimate).
     pub stage3_jacobian: JacobianAt,
-    /// Stage 4 also keeps regulating `sx, sy` (all six features, on-line 6x6 Jacobian) and ends
-    /// only when they too are within `thresholds.stage3_s`. Far from the goal `sx, sy` can be
-    /// nearly blind to one tilt direction (they come from perspective alone for a symmetric
-    /// object), so stage 3 may end still tilted; near the goal the tilt shows again and this
-    /// removes it. `false`: the thesis' stage 4 on `(xg, yg, a, alpha)` only.
-    pub stage4_holds_tilt: bool,
+    /// What stage 4 does about the tilt that stage 3 has set.
+    pub stage4_tilt: Stage4Tilt,
     /// Douglas-Peucker tolerance for the corner detector (px).
     pub corner_tolerance_px: f64,
 }
@@ -161,7 +172,7 @@ impl Default for ControlConfig {
             min_area_px: 50,
             points_jacobian: JacobianAt::Current,
             stage3_jacobian: JacobianAt::Current,
-            stage4_holds_tilt: true,
+            stage4_tilt: Stage4Tilt::Regulate,
             corner_tolerance_px: 3.0,
         }
     }

@@ -8,14 +8,15 @@
 //!    default, the current view's (see [`ControlConfig::stage3_jacobian`]: from a far, tilted,
 //!    turned start the desired-pose matrix rotates the object out of view).
 //! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11); by default `sx, sy` stay
-//!    regulated too ([`ControlConfig::stage4_holds_tilt`]).
+//!    regulated too ([`ControlConfig::stage4_tilt`]).
 //!
 //! A stage hands over when its rule holds (eq. 4.8, 4.10, 4.12, see [`Thresholds`]); the
 //! switch and the new stage's first twist happen in the same step.
 
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
 use super::{
-    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step, Thresholds,
+    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Stage4Tilt, Step,
+    Thresholds,
 };
 use crate::features::{Plane, ThesisFeatures, points};
 use crate::vision::CentralMoments;
@@ -151,14 +152,11 @@ impl Sequencer {
                     )
                 }
                 _ => {
-                    let rows: &[usize] = if self.cfg.stage4_holds_tilt {
-                        &ALL_ROWS
-                    } else {
-                        &STAGE4_ROWS
-                    };
+                    let regulate = self.cfg.stage4_tilt == Stage4Tilt::Regulate;
+                    let rows: &[usize] = if regulate { &ALL_ROWS } else { &STAGE4_ROWS };
                     let e4 = DVector::from_iterator(rows.len(), rows.iter().map(|&r| errors[r]));
                     let e_main = DVector::from_iterator(4, STAGE4_ROWS.iter().map(|&r| errors[r]));
-                    let tilt_ok = !self.cfg.stage4_holds_tilt
+                    let tilt_ok = !regulate
                         || (errors[4].abs() <= t.stage3_s && errors[5].abs() <= t.stage3_s);
                     if stage4_done(&e_main, desired[2], &t) && tilt_ok {
                         return Ok(Step {
@@ -176,7 +174,11 @@ impl Sequencer {
                         return Err(crate::features::FeatureError::AlphaUndefined.into());
                     }
                     let jac = thesis_jacobian(mu, &camera, depth)?;
-                    let j = select_rows(&jac, rows);
+                    let mut j = select_rows(&jac, rows);
+                    if self.cfg.stage4_tilt == Stage4Tilt::Hold {
+                        j.column_mut(3).fill(0.0);
+                        j.column_mut(4).fill(0.0);
+                    }
                     (
                         servo("stage 4", &j, &e4, k.stage4, self.cfg.damping)?,
                         e4.norm(),
