@@ -12,11 +12,12 @@ use std::path::PathBuf;
 pub struct Args {
     /// The input frame, or with `--binary` an object mask.
     pub image: PathBuf,
-    /// IMAGE is already an object mask (any nonzero pixel is object): skip the front end.
+    /// IMAGE is already an object mask (any nonzero pixel is object): skip the front end (its
+    /// options and `--backend` are then unused).
     #[arg(long)]
     pub binary: bool,
     /// Principal point in pixels (default: the image centre ((W-1)/2, (H-1)/2)).
-    #[arg(long, value_name = "U0,V0", value_parser = parse_point)]
+    #[arg(long, value_name = "U0,V0", value_parser = parse_point, allow_hyphen_values = true)]
     pub principal: Option<(f64, f64)>,
     /// Print one JSON object instead of a short summary.
     #[arg(long)]
