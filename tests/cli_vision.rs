@@ -119,7 +119,7 @@ fn preprocess_writes_the_four_stages_of_the_reference() {
 fn preprocess_into_an_existing_folder_replaces_the_stages_only() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("frame.pgm");
-    test_frame(40, 30).save(&input).unwrap();
+    test_frame(120, 90).save(&input).unwrap();
     let out = dir.path().join("out");
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("mask.png"), b"old").unwrap();
@@ -133,7 +133,7 @@ fn preprocess_into_an_existing_folder_replaces_the_stages_only() {
         "cpu",
     ]);
     ok_json(&o);
-    assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 40);
+    assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 120);
     assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"kept");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }
@@ -301,15 +301,26 @@ fn bad_files_give_one_error_line_naming_the_file() {
 #[test]
 fn an_empty_mask_has_no_features() {
     let dir = tempfile::tempdir().unwrap();
-    // One dark pixel: Otsu makes it the object, and the speckle opening removes it.
+    // One dark pixel: without the closing Otsu makes it the object; the opening removes it.
     let mut frame = GrayImage::from_pixel(30, 20, Luma([180]));
     frame.put_pixel(12, 7, Luma([20]));
     let input = dir.path().join("speck.png");
     frame.save(&input).unwrap();
-    fails(&["features", s(&input), "--json"], &input, "no object");
+    fails(
+        &["features", s(&input), "--json", "--radius", "0"],
+        &input,
+        "no object",
+    );
     // The stage images of such a frame are still a valid result.
     let out = dir.path().join("out");
-    let report = ok_json(&ibvs(&["preprocess", s(&input), "--out", s(&out)]));
+    let report = ok_json(&ibvs(&[
+        "preprocess",
+        s(&input),
+        "--out",
+        s(&out),
+        "--radius",
+        "0",
+    ]));
     assert_eq!(report["object_pixels"], 0);
     assert_eq!(report["binary_pixels"], 1);
 
@@ -319,21 +330,24 @@ fn an_empty_mask_has_no_features() {
 }
 
 #[test]
-fn a_huge_radius_is_a_whole_frame_closing() {
+fn a_huge_radius_is_handled_at_once() {
+    // A disk larger than the frame closes it to its maximum M, so I + C >= M >= mean everywhere
+    // and eq. 2.7 saturates every pixel: one gray level, no threshold (and no hang or overflow).
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("frame.png");
     test_frame(20, 10).save(&input).unwrap();
     let out = dir.path().join("out");
-    ok_json(&ibvs(&[
-        "preprocess",
-        s(&input),
-        "--out",
-        s(&out),
-        "--radius",
-        "4000000000",
-    ]));
-    let closed = image::open(out.join("closed.png")).unwrap().to_luma8();
-    // Dilation over the whole frame gives its maximum everywhere; erosion keeps it.
-    let max = *test_frame(20, 10).iter().max().unwrap();
-    assert!(closed.iter().all(|&p| p == max));
+    fails(
+        &[
+            "preprocess",
+            s(&input),
+            "--out",
+            s(&out),
+            "--radius",
+            "4000000000",
+        ],
+        &input,
+        "single gray level (255)",
+    );
+    assert!(!out.exists());
 }

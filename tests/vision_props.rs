@@ -27,7 +27,11 @@ fn naive_morph(img: &GrayImage, r: u32, dilation: bool) -> GrayImage {
         for (xx, yy, p) in img.enumerate_pixels() {
             let (dx, dy) = (i64::from(xx) - i64::from(x), i64::from(yy) - i64::from(y));
             if dx * dx + dy * dy <= r2 {
-                acc = if dilation { acc.max(p[0]) } else { acc.min(p[0]) };
+                acc = if dilation {
+                    acc.max(p[0])
+                } else {
+                    acc.min(p[0])
+                };
             }
         }
         Luma([acc])
@@ -100,7 +104,9 @@ fn naive_central(mask: &GrayImage, p: i32, q: i32) -> (f64, f64) {
     let n = pts.len() as f64;
     let ug = pts.iter().map(|p| p.0).sum::<f64>() / n;
     let vg = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let terms = pts.iter().map(|&(u, v)| (u - ug).powi(p) * (v - vg).powi(q));
+    let terms = pts
+        .iter()
+        .map(|&(u, v)| (u - ug).powi(p) * (v - vg).powi(q));
     let (sum, abs) = terms.fold((0.0, 0.0), |(s, a), t| (s + t, a + t.abs()));
     (sum, abs)
 }
@@ -127,9 +133,14 @@ fn scene(max: u32) -> impl Strategy<Value = GrayImage> {
                     2 => u + size >= w,
                     _ => v + size >= h,
                 };
-                let hash = (u64::from(u) * 31 + u64::from(v) * 17 + seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let hash = (u64::from(u) * 31 + u64::from(v) * 17 + seed)
+                    .wrapping_mul(0x9E37_79B9_7F4A_7C15);
                 let jitter = ((hash >> 40) % (u64::from(noise) + 1)) as u8;
-                let base = if touching { 40 } else { 150 + (u * 60 / w) as u8 };
+                let base = if touching {
+                    40
+                } else {
+                    150 + (u * 60 / w) as u8
+                };
                 Luma([base.saturating_add(jitter)])
             })
         },
@@ -138,7 +149,11 @@ fn scene(max: u32) -> impl Strategy<Value = GrayImage> {
 
 fn mask_of(img: &GrayImage, level: u8) -> GrayImage {
     GrayImage::from_fn(img.width(), img.height(), |u, v| {
-        Luma([if img.get_pixel(u, v)[0] < level { 255 } else { 0 }])
+        Luma([if img.get_pixel(u, v)[0] < level {
+            255
+        } else {
+            0
+        }])
     })
 }
 
@@ -387,10 +402,25 @@ fn triangle_moments_equal_nested_closed_forms() {
     let m = RawMoments::of_mask(&mask);
     for p in 0..=6u32 {
         for q in 0..=6 - p {
-            let want: i128 = (0..=i128::from(n)).map(|v| v.pow(q) * power_sum(v, p)).sum();
+            let want: i128 = (0..=i128::from(n))
+                .map(|v| v.pow(q) * power_sum(v, p))
+                .sum();
             assert_eq!(m.get(p as usize, q as usize) as i128, want, "m{p}{q}");
         }
     }
+}
+
+/// REFERENCE.md 2.2: any radius beyond the frame's extent is the same whole-frame disk.
+#[test]
+fn huge_radii_equal_the_whole_frame_disk() {
+    let img = GrayImage::from_fn(11, 4, |u, v| Luma([((u * 53 + v * 29) % 251) as u8]));
+    let whole = naive_close(&img, 11 + 4);
+    assert_eq!(close(&img, u32::MAX), whole);
+    assert_eq!(close(&img, 13), whole);
+    assert_eq!(
+        open_mask(&binarize(&img, 99, Polarity::Dark), u32::MAX),
+        naive_open(&binarize(&img, 99, Polarity::Dark), 15)
+    );
 }
 
 /// REFERENCE.md 2.2/2.6: r = 0 and rs = 0 are the identity.

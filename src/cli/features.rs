@@ -1,6 +1,6 @@
 //! `ibvs features`: prints the moments and features of an image.
 
-use super::preprocess::FrontEndArgs;
+use super::preprocess::{FrontEndArgs, print_notice};
 use anyhow::Context;
 use ibvs::features::ThesisFeatures;
 use ibvs::vision::{self, CentralMoments, MAX_ORDER, RawMoments};
@@ -41,6 +41,8 @@ pub struct Measurement {
     pub central: CentralMoments,
     /// Principal point `(u0, v0)` in pixels.
     pub principal: (f64, f64),
+    /// The backend's notice, printed once on stderr when the command succeeds.
+    pub notice: Option<String>,
 }
 
 /// Runs `ibvs features`.
@@ -52,21 +54,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         print!("{}", summary(&args, &m, &out));
     }
+    print_notice(m.notice.as_deref());
     Ok(())
 }
 
 /// Reads IMAGE and runs the front end (or reads the mask with `--binary`).
 pub fn measure(args: &Args) -> anyhow::Result<Measurement> {
     let name = args.image.display().to_string();
-    let (width, height, threshold, moments) = if args.binary {
+    let (width, height, threshold, moments, notice) = if args.binary {
         let mask = vision::load_mask(&args.image)?;
         let moments = RawMoments::of_mask(&mask);
-        (mask.width(), mask.height(), None, moments)
+        (mask.width(), mask.height(), None, moments, None)
     } else {
         let frame = vision::load_gray(&args.image)?;
-        let mut extractor = args.front_end.open_backend()?;
-        let r = extractor.extract(&frame).with_context(|| name.clone())?;
-        (frame.width(), frame.height(), Some(r.threshold), r.moments)
+        let mut opened = args.front_end.open_backend()?;
+        let r = opened
+            .extractor
+            .extract(&frame)
+            .with_context(|| name.clone())?;
+        let size = (frame.width(), frame.height());
+        (size.0, size.1, Some(r.threshold), r.moments, opened.notice)
     };
     let central = moments.central().with_context(|| name.clone())?;
     let principal = args.principal.unwrap_or((
@@ -80,6 +87,7 @@ pub fn measure(args: &Args) -> anyhow::Result<Measurement> {
         moments,
         central,
         principal,
+        notice,
     })
 }
 

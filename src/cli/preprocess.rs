@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use ibvs::backend::{self, BackendKind};
-use ibvs::vision::{self, FeatureExtractor, Params, Polarity, Stages};
+use ibvs::vision::{self, Params, Polarity, Stages};
 use image::GrayImage;
 use serde_json::{Map, Value, json};
 use std::path::{Path, PathBuf};
@@ -34,13 +34,17 @@ impl FrontEndArgs {
         }
     }
 
-    /// Opens the chosen backend, printing its notice (e.g. a CPU fallback) once on stderr.
-    pub fn open_backend(&self) -> anyhow::Result<Box<dyn FeatureExtractor>> {
-        let opened = backend::open(self.backend, self.params())?;
-        if let Some(notice) = &opened.notice {
-            eprintln!("note: {notice}");
-        }
-        Ok(opened.extractor)
+    /// Opens the chosen backend. Its notice (e.g. a CPU fallback) is for [`print_notice`] once
+    /// the command has succeeded, so that a failure stays a single error line.
+    pub fn open_backend(&self) -> anyhow::Result<backend::Opened> {
+        backend::open(self.backend, self.params())
+    }
+}
+
+/// Prints a backend's notice, if any, once on stderr.
+pub fn print_notice(notice: Option<&str>) {
+    if let Some(notice) = notice {
+        eprintln!("note: {notice}");
     }
 }
 
@@ -63,8 +67,9 @@ const STAGE_FILES: [&str; 4] = ["closed.png", "enhanced.png", "binary.png", "mas
 /// appear in `--out` only once all of them are written.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let frame = vision::load_gray(&args.image)?;
-    let mut extractor = args.front_end.open_backend()?;
-    let stages = extractor
+    let mut opened = args.front_end.open_backend()?;
+    let stages = opened
+        .extractor
         .stages(&frame)
         .with_context(|| args.image.display().to_string())?;
     let images: [&GrayImage; 4] = [
@@ -74,9 +79,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &stages.mask,
     ];
     write_atomically(&args.out, &STAGE_FILES, &images)?;
-    let mut report = stage_summary(&args.image, &frame, &stages, extractor.name());
+    let mut report = stage_summary(&args.image, &frame, &stages, opened.extractor.name());
     report.insert("out".into(), json!(args.out.display().to_string()));
     println!("{}", Value::Object(report));
+    print_notice(opened.notice.as_deref());
     Ok(())
 }
 

@@ -92,11 +92,11 @@ pub enum LoadError {
         reason: String,
     },
     /// The image decodes but cannot be processed (no pixels, too large).
-    #[error("{path}: {source}")]
+    #[error("{path}: {problem}")]
     Frame {
         /// The file.
         path: String,
         /// Why the frame is unusable.
-        source: VisionError,
+        problem: VisionError,
     },
 }

@@ -40,7 +40,10 @@ pub fn load_gray(path: impl AsRef<Path>) -> Result<GrayImage, LoadError> {
     }
     let img = reader.decode().map_err(|e| decode_error(&name, e))?;
     let gray = img.to_luma8();
-    check_frame_size(&gray).map_err(|source| LoadError::Frame { path: name, source })?;
+    check_frame_size(&gray).map_err(|problem| LoadError::Frame {
+        path: name,
+        problem,
+    })?;
     Ok(gray)
 }
 
