@@ -199,6 +199,20 @@ proptest! {
         prop_assert_eq!(enhance(&img, &c, &table), naive_enhance(&img, &c));
     }
 
+    /// REFERENCE.md 2.3 (eq. 2.7): the whole table for small sums, where exact halves
+    /// (`255 N (I+C) / S = k + 1/2`) are frequent and must round up.
+    #[test]
+    fn gain_table_rounds_exact_halves_up(pixels in 1u64..64, frac in 0.0..1.0f64) {
+        let sum = 1 + (frac * (255 * pixels - 1) as f64) as u64;
+        let t = GainTable::from_sum(sum, pixels).unwrap();
+        for x in 0..511u64 {
+            let num = 255 * pixels * x;
+            let (q, rem) = (num / sum, num % sum);
+            let want = if 2 * rem >= sum { q + 1 } else { q }.min(255);
+            prop_assert_eq!(u64::from(t.table[x as usize]), want, "S = {}, N = {}, I + C = {}", sum, pixels, x);
+        }
+    }
+
     /// REFERENCE.md 2.4 (eq. 2.8/2.9): Otsu's threshold is the first maximiser of the exact
     /// between-class variance, on frames and on arbitrary small histograms.
     #[test]

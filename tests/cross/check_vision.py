@@ -92,7 +92,7 @@ def cases():
         ("odd_333x217_dark", frame(2, 333, 217, [rotated_rect(170, 100, 60, 30, -20)], dark=0.35, noise=3), {}),
         ("border_401x299", frame(3, 401, 299, [rotated_rect(20, 30, 90, 50, 15)]), {}),
         ("star_257x513", frame(4, 257, 513, [star(130, 260, 110, 45, 5, 10)], speckles=600), {"radius": 7}),
-        ("light_320x240", frame(5, 320, 240, [rotated_rect(150, 110, 70, 40, 50)], light=True, bg=(60, 120)),
+        ("light_320x240", frame(5, 320, 240, [rotated_rect(150, 110, 100, 55, 50)], light=True, bg=(5, 25)),
          {"object": "light"}),
         ("small_151x97_r3_rs0", frame(6, 151, 97, [rotated_rect(70, 50, 40, 20, 70)], speckles=40),
          {"radius": 3, "speckle-radius": 0}),
