@@ -126,6 +126,9 @@ impl RawMoments {
 
     /// Moments of a 0/nonzero mask (any nonzero pixel is object).
     ///
+    /// Exact for masks of at most [`crate::vision::MAX_SIDE`] pixels per side (checked by
+    /// [`crate::vision::check_frame_size`] on every frame the crate reads).
+    ///
     /// ```
     /// let mask = image::GrayImage::from_raw(3, 2, vec![0, 255, 255, 0, 0, 255]).unwrap();
     /// let m = ibvs::vision::RawMoments::of_mask(&mask);
