@@ -83,3 +83,49 @@ fn decode_error(name: &str, e: ImageError) -> LoadError {
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::VisionError;
+
+    fn kind(bytes: &[u8]) -> LoadError {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frame");
+        std::fs::write(&path, bytes).unwrap();
+        load_gray(&path).unwrap_err()
+    }
+
+    #[test]
+    fn each_bad_file_has_its_own_error() {
+        assert!(matches!(kind(b"plain text"), LoadError::Unsupported { .. }));
+        assert!(matches!(
+            kind(b"P5\n4 4\n255\nab"),
+            LoadError::Corrupt { .. }
+        ));
+        match kind(b"P5\n0 3\n255\n") {
+            LoadError::Corrupt { .. } => {}
+            LoadError::Frame { problem, .. } => {
+                assert!(matches!(problem, VisionError::EmptyImage { .. }))
+            }
+            other => panic!("{other}"),
+        }
+        let dir = tempfile::tempdir().unwrap();
+        assert!(matches!(
+            load_gray(dir.path()),
+            Err(LoadError::Unreadable { .. })
+        ));
+    }
+
+    #[test]
+    fn colour_becomes_luma_and_masks_become_0_255() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
+        let rgb = image::RgbImage::from_fn(3, 1, |u, _| image::Rgb([0, (u * 100) as u8, 0]));
+        rgb.save(&path).unwrap();
+        let gray = load_gray(&path).unwrap();
+        let want = image::DynamicImage::ImageRgb8(rgb).to_luma8();
+        assert_eq!(gray, want);
+        assert_eq!(load_mask(&path).unwrap().into_raw(), vec![0, 255, 255]);
+    }
+}
