@@ -133,14 +133,15 @@ fn finite_differences(
 /// Worst relative row error of `l` against `fd`, asserting each row within `TOL`.
 fn assert_rows(what: &str, names: &[&str], l: &DMatrix<f64>, fd: &DMatrix<f64>) -> f64 {
     let mut worst = 0f64;
-    for r in 0..l.nrows() {
+    assert_eq!(names.len(), l.nrows());
+    for (r, name) in names.iter().enumerate() {
         let scale = fd.row(r).amax().max(l.row(r).amax());
         let err = (l.row(r) - fd.row(r)).amax() / scale;
-        assert!(scale > 0.0, "{what}: row {} is zero", names[r]);
+        assert!(scale > 0.0, "{what}: row {name} is zero");
         assert!(
             err <= TOL,
             "{what}: row {} relative error {err:.3e}\n  analytic {}\n  numeric  {}",
-            names[r],
+            name,
             l.row(r),
             fd.row(r)
         );
@@ -432,8 +433,8 @@ fn degenerate_m1_zero_single_pixel_and_few_pixel_objects() {
     // Two, three and four pixels: defined, finite (or an error value), never NaN.
     let shapes: [&dyn Fn(u32, u32) -> bool; 3] = [
         &|u, v| v == 2 && (2..4).contains(&u),
-        &|u, v| (u == 2 && v == 2) || (u == 3 && v == 2) || (u == 2 && v == 3),
-        &|u, v| (u, v) == (1, 1) || (u, v) == (2, 1) || (u, v) == (2, 2) || (u, v) == (4, 3),
+        &|u, v| [(2, 2), (3, 2), (2, 3)].contains(&(u, v)),
+        &|u, v| [(1, 1), (2, 1), (2, 2), (4, 3)].contains(&(u, v)),
     ];
     for (k, shape) in shapes.iter().enumerate() {
         let m = mask(8, 8, shape);

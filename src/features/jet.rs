@@ -44,7 +44,7 @@ impl Jet {
         }
     }
 
-    /// `0.5 atan2(y, x)`-style angle: `atan2(self, x)` with its derivative.
+    /// `atan2(self, x)` with its derivative.
     pub fn atan2(self, x: Jet) -> Self {
         let r2 = self.v * self.v + x.v * x.v;
         Self {

@@ -205,7 +205,7 @@ impl TahriFeatures {
         }
         let s = seeds(m, plane)?;
         let (c1, s1, c2, s2, i3) = harmonics(&s.mu);
-        if !(i3.v > 0.0) {
+        if i3.v.is_nan() || i3.v <= 0.0 {
             return Err(FeatureError::ZeroSpread);
         }
         if c1.v.hypot(s1.v) <= ALPHA_TOLERANCE * i3.v {
@@ -298,7 +298,7 @@ fn c_invariants(u: &[[Jet; 4]; 4]) -> Result<(Jet, Jet), FeatureError> {
     // I6 is of degree 4 in the third-order moments (scale M1^(5/4) each): below this it is
     // made of round-off, as for a centrally symmetric object.
     let m1 = u[2][0].v + u[0][2].v;
-    if !(i6.v.abs() > 1e-32 * m1.powi(5)) || !i6.v.is_finite() {
+    if !i6.v.is_finite() || i6.v.abs() <= 1e-32 * m1.powi(5) {
         return Err(FeatureError::InvariantUndefined);
     }
     Ok((i7 / i6, i9 / i6))
@@ -335,7 +335,7 @@ impl ChaumettePxPy {
         }
         let s = seeds(m, plane)?;
         let (c1, s1, c2, s2, i3) = harmonics(&s.mu);
-        if !(i3.v > 0.0) {
+        if i3.v.is_nan() || i3.v <= 0.0 {
             return Err(FeatureError::ZeroSpread);
         }
         let px = (c1.sq() + s1.sq()) / i3.sq();

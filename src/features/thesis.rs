@@ -161,7 +161,7 @@ impl ThesisFeatures {
         let l = |i: usize, j: usize| interaction::central_moment(m, i, j, &plane);
         let (mu20, mu02, mu11) = (u(2, 0), u(0, 2), u(1, 1));
         let m1 = mu20 + mu02;
-        if !(m1 > 0.0) {
+        if m1.is_nan() || m1 <= 0.0 {
             return Err(FeatureError::ZeroSpread);
         }
         let (c1, s1) = (mu20 - mu02, 2.0 * mu11);
