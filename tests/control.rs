@@ -115,6 +115,23 @@ impl Target {
         Self::from_local(&corners, c, yaw, tilt)
     }
 
+    /// The date core of Table 5-3: two circular arcs of chord `l` meeting at two sharp tips,
+    /// `w` wide in the middle, as a polygon of 2 x 48 vertices.
+    fn date_core(l: f64, w: f64) -> Self {
+        let r = (l * l / 4.0 + w * w / 4.0) / w;
+        let half = (l / 2.0 / r).asin();
+        let mut pts = Vec::new();
+        for side in [1.0, -1.0] {
+            for k in 0..48 {
+                let a = -half + 2.0 * half * k as f64 / 48.0;
+                // Upper arc from the right tip to the left, then the lower arc back.
+                let (x, y) = (r * a.sin(), r * a.cos() - (r - w / 2.0));
+                pts.push((-side * x, side * y));
+            }
+        }
+        Self::from_local(&pts, Vector3::zeros(), 0.3, 0.0)
+    }
+
     fn from_local(pts: &[(f64, f64)], c: Vector3<f64>, yaw: f64, tilt: f64) -> Self {
         let r = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
             * Rotation3::from_axis_angle(&Vector3::x_axis(), tilt);
@@ -739,4 +756,29 @@ fn stage3_with_the_desired_pose_jacobian_eq_4_9() {
         "{:?}",
         run.result
     );
+}
+
+#[test]
+fn date_core_converges_with_the_thesis_sequencer() {
+    // Table 5-3's shape, the camera tilted by 23 deg about its x axis and off to one side.
+    let date = Target::date_core(0.12, 0.06);
+    let goal = Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.0);
+    let start = Pose::viewing(Vector3::zeros(), -0.2, 0.4, 0.0, -160.0, -110.0, 0.8);
+    let mut law = Sequencer::new(ControlConfig::default());
+    let run = servo_loop(&mut law, &date, goal, start, 0.1, 3000);
+    run.result.clone().unwrap();
+    assert!(
+        run.steps.last().unwrap().converged,
+        "{:?}",
+        run.steps.last()
+    );
+    assert_stage_order(&run.steps);
+    let (dt, dr) = run.final_pose.error_to(&goal);
+    eprintln!(
+        "date core: {} steps, pose error {:.2} mm {:.3} deg",
+        run.steps.len(),
+        dt * 1e3,
+        dr
+    );
+    assert!(dt < 5e-3 && dr < 1.0, "pose error {dt} m {dr} deg");
 }
