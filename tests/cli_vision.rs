@@ -236,7 +236,13 @@ fn features_on_the_sample_frame_finds_the_tilted_rectangle() {
     let o = ibvs(&["features", SAMPLE]);
     assert!(o.status.success());
     assert!(stdout(&o).contains("thesis: "), "{}", stdout(&o));
-    assert!(stderr(&o).lines().count() <= 1, "{}", stderr(&o));
+    // Besides it, one line says why no interaction matrix is printed (no --focal, no depth).
+    let err = stderr(&o);
+    assert!(
+        err.lines().filter(|l| l.contains("backend")).count() <= 1,
+        "{err}"
+    );
+    assert!(err.lines().count() <= 2, "{err}");
 }
 
 /// Runs `ibvs ARGS` and checks the failure: one line on stderr naming `file` and containing
