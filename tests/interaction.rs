@@ -523,3 +523,36 @@ fn tahri_alpha_is_disambiguated_by_third_order_moments_as_visp_does() {
         );
     }
 }
+
+#[test]
+fn thesis_eq_3_39_wy_column_fails_the_same_finite_differences() {
+    // The thesis' eq. 3.39 (fronto-parallel, normalized: lambda = 1) writes the wy entry as
+    // -(i+j+3) mu_{i+1,j} - i yg mu_{i+1,j-1} + (2i+j+3) xg mu_ij + 4i n20 mu_{i-1,j} + 4j n11 mu_{i,j-1}.
+    // The same differences that pass the corrected rows must reject it.
+    let scene = Scene::new(&visp_polygon(), [0.05, -0.03, 0.8], [0.0, 0.0, 30.0]);
+    let m = scene.normalized();
+    let plane = scene.plane();
+    let u = |i: isize, j: isize| m.mu(i, j);
+    let (n20, n11) = (m.mu[2][0] / m.m00, m.mu[1][1] / m.m00);
+    let mut worst = 0f64;
+    for (i, j) in [(2usize, 0usize), (1, 1), (0, 2), (2, 1), (1, 2), (3, 0)] {
+        let (ii, jj, fi, fj) = (i as isize, j as isize, i as f64, j as f64);
+        let thesis_wy = -((i + j + 3) as f64) * u(ii + 1, jj) - fi * m.yg * u(ii + 1, jj - 1)
+            + (2 * i + j + 3) as f64 * m.xg * u(ii, jj)
+            + 4.0 * fi * n20 * u(ii - 1, jj)
+            + 4.0 * fj * n11 * u(ii, jj - 1);
+        let fd = finite_differences(&scene, 1, &[], |s| vec![s.normalized().mu[i][j]]);
+        let fixed = interaction::central_moment(&m, i, j, &plane).unwrap()[4];
+        let scale = fd.row(0).amax();
+        assert!(
+            (fixed - fd[(0, 4)]).abs() <= TOL * scale,
+            "corrected mu{i}{j}"
+        );
+        worst = worst.max((thesis_wy - fd[(0, 4)]).abs() / scale);
+    }
+    assert!(
+        worst > 1e-2,
+        "eq. 3.39 should be visibly wrong, worst error {worst:.2e}"
+    );
+    println!("eq. 3.39 wy entry: worst relative error {worst:.2e}");
+}
