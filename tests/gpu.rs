@@ -226,6 +226,14 @@ fn degenerate_and_extreme_sizes_match() {
     }
     // All black: the gain of eq. 2.7 is undefined on both.
     assert_same(&ctx, Params::default(), &GrayImage::new(33, 7), "all-black");
+    // Beyond the reference's largest side: the same size error on both.
+    let side = ibvs::vision::MAX_SIDE + 1;
+    assert_same(
+        &ctx,
+        Params::default(),
+        &GrayImage::new(side, 1),
+        "too-wide",
+    );
     // One gray level: Otsu has no threshold on both.
     assert_same(
         &ctx,

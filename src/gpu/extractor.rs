@@ -12,7 +12,8 @@ use super::{
     morph::MAX_RADIUS,
 };
 use crate::vision::{
-    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, otsu_threshold,
+    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, check_frame_size,
+    otsu_threshold,
 };
 use image::GrayImage;
 use std::sync::{Arc, Mutex};
@@ -360,11 +361,9 @@ impl GpuExtractor {
         let mut i = 0;
         while i < n {
             let (w, h) = frames[i].dimensions();
-            if w == 0 || h == 0 {
-                out[i] = Some(Err(VisionError::EmptyImage {
-                    width: w,
-                    height: h,
-                }));
+            // The reference's size check first, so empty and oversized frames give its errors.
+            if let Err(e) = check_frame_size(&frames[i]) {
+                out[i] = Some(Err(e));
                 i += 1;
                 continue;
             }
