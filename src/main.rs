@@ -39,6 +39,13 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    // Mesa's lavapipe asks libwayland for a display while the GPU backend opens, which prints
+    // an error line on stderr when XDG_RUNTIME_DIR is unset (headless machines, CI); any value
+    // silences it, and no display is needed for compute.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // SAFETY: the first statement of `main`, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Preprocess(a) => cli::preprocess::run(a),
