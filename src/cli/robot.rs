@@ -87,12 +87,13 @@ struct InfoArgs {
 
 /// Runs `ibvs robot`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let value = match args.command {
+    // Each subcommand builds its whole answer before anything is printed.
+    let text = match args.command {
         Command::Fk(a) => fk(a)?,
         Command::Ik(a) => inverse(a)?,
         Command::Info(a) => info(a)?,
     };
-    println!("{}", serde_json::to_string_pretty(&value)?);
+    println!("{text}");
     Ok(())
 }
 
@@ -147,7 +148,7 @@ struct FkOutput {
     jacobian: Vec<Vec<f64>>,
 }
 
-fn fk(args: FkArgs) -> anyhow::Result<serde_json::Value> {
+fn fk(args: FkArgs) -> anyhow::Result<String> {
     let chain = load(&args.chain)?;
     let mut q = parse_list("--joints", &args.joints)?;
     chain.check_joints(&q)?;
@@ -162,7 +163,7 @@ fn fk(args: FkArgs) -> anyhow::Result<serde_json::Value> {
             .map(|i| (0..jac.ncols()).map(|j| jac[(i, j)]).collect())
             .collect(),
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
 
 #[derive(Serialize)]
@@ -173,7 +174,7 @@ struct IkOutput {
     rotation_residual: f64,
 }
 
-fn inverse(args: IkArgs) -> anyhow::Result<serde_json::Value> {
+fn inverse(args: IkArgs) -> anyhow::Result<String> {
     let chain = load(&args.chain)?;
     let p = parse_fixed::<3>("--position", &args.position)?;
     let mut rpy = parse_fixed::<3>("--rpy", &args.rpy)?;
@@ -209,7 +210,7 @@ fn inverse(args: IkArgs) -> anyhow::Result<serde_json::Value> {
         position_residual: solution.position_residual,
         rotation_residual: solution.rotation_residual,
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
 
 #[derive(Serialize)]
@@ -272,7 +273,7 @@ struct InfoOutput {
     joints: Vec<JointOutput>,
 }
 
-fn info(args: InfoArgs) -> anyhow::Result<serde_json::Value> {
+fn info(args: InfoArgs) -> anyhow::Result<String> {
     let tree = UrdfTree::from_file(&args.urdf)?;
     let root = args.root.clone().unwrap_or_else(|| tree.root().to_string());
     let leaves = tree.leaves().iter().map(|s| s.to_string()).collect();
@@ -309,5 +310,5 @@ fn info(args: InfoArgs) -> anyhow::Result<serde_json::Value> {
                 .collect(),
         },
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
