@@ -1,4 +1,6 @@
 //! `ibvs robot fk|ik|info`: JSON output, and one clear error (naming the file) for bad input.
+// Index loops compare matrices entry by entry, as the library does.
+#![allow(clippy::needless_range_loop)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -85,7 +87,8 @@ fn fk_prints_position_rotation_and_jacobian() {
         .map(|d| d.to_radians())
         .collect();
     let chain = ibvs::robot::Chain::from_urdf_file(UPJ, "base_link", "tool0").unwrap();
-    let (pose, jac, _) = chain.fk_with_jacobians(&q).unwrap();
+    let kin = chain.fk_with_jacobians(&q).unwrap();
+    let (pose, jac) = (kin.pose, kin.jacobian);
     let p = numbers(&deg["position"]);
     for i in 0..3 {
         assert!((p[i] - pose.translation.vector[i]).abs() < 1e-15);

@@ -153,7 +153,8 @@ fn fk(args: FkArgs) -> anyhow::Result<String> {
     let mut q = parse_list("--joints", &args.joints)?;
     chain.check_joints(&q)?;
     joints_to_si(&chain, &mut q, args.degrees);
-    let (pose, jac, _) = chain.fk_with_jacobians(&q)?;
+    let kin = chain.fk_with_jacobians(&q)?;
+    let (pose, jac) = (kin.pose, kin.jacobian);
     let r = pose.rotation.to_rotation_matrix();
     let t = pose.translation.vector;
     let out = FkOutput {

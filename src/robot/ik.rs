@@ -150,8 +150,9 @@ fn solve_from(
 ) -> Result<(DVector<f64>, Vector6<f64>, usize), RobotError> {
     let n = chain.dof();
     let mut q = DVector::from_column_slice(start);
-    let (pose, mut jac, _) = chain.fk_with_jacobians(q.as_slice())?;
-    let mut e = pose_error(target, &pose);
+    let kin = chain.fk_with_jacobians(q.as_slice())?;
+    let mut jac = kin.jacobian;
+    let mut e = pose_error(target, &kin.pose);
     let mut cost = e.norm_squared();
     let mut mu = 1e-3;
     let mut used = 0;
@@ -171,12 +172,12 @@ fn solve_from(
         let dq = jac.transpose() * y_dyn;
         let mut trial: Vec<f64> = (0..n).map(|i| q[i] + dq[(i, 0)]).collect();
         chain.clamp_to_limits(&mut trial);
-        let (trial_pose, trial_jac, _) = chain.fk_with_jacobians(&trial)?;
-        let trial_e = pose_error(target, &trial_pose);
+        let trial_kin = chain.fk_with_jacobians(&trial)?;
+        let trial_e = pose_error(target, &trial_kin.pose);
         let trial_cost = trial_e.norm_squared();
         if trial_cost < cost {
             q = DVector::from_vec(trial);
-            jac = trial_jac;
+            jac = trial_kin.jacobian;
             e = trial_e;
             cost = trial_cost;
             mu = (mu * 0.3).max(1e-12);

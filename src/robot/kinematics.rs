@@ -124,16 +124,13 @@ impl Chain {
         ))
     }
 
-    /// Tip pose and both Jacobians in one pass: `(pose, base-frame J, tip-frame J)`.
-    pub fn fk_with_jacobians(
-        &self,
-        q: &[f64],
-    ) -> Result<(Isometry3<f64>, DMatrix<f64>, DMatrix<f64>), RobotError> {
+    /// Tip pose and both Jacobians in one pass.
+    pub fn fk_with_jacobians(&self, q: &[f64]) -> Result<TipKinematics, RobotError> {
         self.check_joints(q)?;
         let frames = self.frames(q);
-        let base = self.base_jacobian(&frames);
-        let tip = rotate_jacobian(
-            &base,
+        let jacobian = self.base_jacobian(&frames);
+        let jacobian_tip = rotate_jacobian(
+            &jacobian,
             &frames
                 .tip
                 .rotation
@@ -141,8 +138,23 @@ impl Chain {
                 .matrix()
                 .transpose(),
         );
-        Ok((frames.tip, base, tip))
+        Ok(TipKinematics {
+            pose: frames.tip,
+            jacobian,
+            jacobian_tip,
+        })
     }
+}
+
+/// Tip pose and Jacobians at one joint vector ([`Chain::fk_with_jacobians`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TipKinematics {
+    /// Tip pose in the root frame ([`Chain::fk`]).
+    pub pose: Isometry3<f64>,
+    /// Root-frame Jacobian ([`Chain::jacobian`]).
+    pub jacobian: DMatrix<f64>,
+    /// Tip-frame Jacobian ([`Chain::jacobian_tip`]).
+    pub jacobian_tip: DMatrix<f64>,
 }
 
 /// `[R 0; 0 R] J`: re-expresses both halves of a twist Jacobian in another frame.
@@ -283,7 +295,8 @@ mod tests {
             for _ in 0..50 {
                 let q = random_q(chain, &mut rng);
                 let (fd_base, fd_tip) = finite_difference_jacobians(chain, &q);
-                let (_, base, tip) = chain.fk_with_jacobians(&q).unwrap();
+                let kin = chain.fk_with_jacobians(&q).unwrap();
+                let (base, tip) = (kin.jacobian, kin.jacobian_tip);
                 assert!(
                     (&base - &fd_base).amax() < 1e-7,
                     "{}: {base} vs {fd_base}",

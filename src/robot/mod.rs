@@ -26,5 +26,6 @@ pub use chain::{Chain, ChainJoint, ChainLink, JointKind, JointLimits};
 pub use depth::optical_axis_depth;
 pub use error::{DepthError, RobotError, UrdfProblem};
 pub use ik::{IkOptions, IkSolution, ik};
+pub use kinematics::TipKinematics;
 pub use rate::{LimitHit, LimitKind, RateOptions, RateOutput, resolved_rate};
 pub use urdf::{PathJoint, PathJointKind, UrdfTree, rpy_rotation};
