@@ -77,8 +77,8 @@ struct InfoArgs {
     /// URDF file.
     #[arg(long)]
     urdf: PathBuf,
-    /// Root link (default: the URDF's root link).
-    #[arg(long)]
+    /// Root link of the chain listed with --tip (default: the URDF's root link).
+    #[arg(long, requires = "tip")]
     root: Option<String>,
     /// List only the chain from the root to this link (default: every joint of the file).
     #[arg(long)]
