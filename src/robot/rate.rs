@@ -288,6 +288,17 @@ mod tests {
     }
 
     #[test]
+    fn follows_the_twist_on_an_arm_with_prismatic_joints() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tilted_arm.urdf");
+        let chain = Chain::from_urdf_file(path, "world", "tool_tip").unwrap();
+        let q = [0.2, 0.3, -0.4, 0.05, 0.6, -0.2];
+        let twist = Vector6::new(0.01, 0.005, -0.01, 0.02, -0.01, 0.03);
+        let out = resolved_rate(&chain, &q, &twist, 0.01, &RateOptions::default()).unwrap();
+        assert!(out.limits_hit.is_empty() && out.damping == 0.0);
+        assert!((out.achieved_twist - twist).norm() < 1e-12);
+    }
+
+    #[test]
     fn damping_grows_at_the_wrist_singularity_and_stays_bounded() {
         let chain = camera_chain();
         // Joint 5 (B) at zero aligns the axes of joints 4 and 6.
