@@ -42,7 +42,11 @@ pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: Some("no GPU backend in this build: using the CPU".into()),
         }),
-        BackendKind::Cpu | BackendKind::Reference => Ok(Opened {
+        BackendKind::Cpu => Ok(Opened {
+            extractor: Box::new(crate::fast::FastExtractor::with_params(params)),
+            notice: None,
+        }),
+        BackendKind::Reference => Ok(Opened {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: None,
         }),

@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# Times OpenCV's equivalent of the ibvs front end (closing with the disk as kernel, the gain of
+# eq. 2.7, THRESH_OTSU, the opening, cv2.moments) on one thread against `ibvs stream --backend
+# cpu`, both pinned to the same core, on the same frames in the same run, and prints the ratio.
+#
+# Usage: benches/opencv_compare.sh            (FRAMES=200 WIDTH=640 HEIGHT=480 CORE=0 REPEATS=3)
+# Needs python3 (with venv) and network access the first time; the venv is kept under target/.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+FRAMES=${FRAMES:-200}
+WIDTH=${WIDTH:-640}
+HEIGHT=${HEIGHT:-480}
+CORE=${CORE:-0}
+REPEATS=${REPEATS:-3}
+VENV=${VENV:-$ROOT/target/opencv-bench-venv}
+
+if [ ! -x "$VENV/bin/python" ]; then
+    python3 -m venv "$VENV"
+    "$VENV/bin/pip" install --quiet --upgrade pip
+    "$VENV/bin/pip" install --quiet opencv-python-headless numpy
+fi
+PY="$VENV/bin/python"
+
+(cd "$ROOT" && cargo build --release --locked --quiet --bin ibvs)
+BIN="$ROOT/target/release/ibvs"
+
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+
+cat > "$WORK/bench.py" <<'PYEOF'
+import json, os, subprocess, sys, time
+import numpy as np
+import cv2
+
+frames_n, w, h, core, repeats = (int(x) for x in sys.argv[1:6])
+binary, work = sys.argv[6], sys.argv[7]
+cv2.setNumThreads(1)
+
+# Frames: a dark ellipse moving over an uneven, noisy background with speckles.
+rng = np.random.default_rng(2026)
+yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+frames = []
+for i in range(frames_n):
+    bg = 150 + 60 * np.sin(xx / 200.0 + i * 0.05) * np.cos(yy / 150.0)
+    cx, cy = w / 2 + w / 8 * np.cos(i * 0.1), h / 2 + h / 10 * np.sin(i * 0.1)
+    inside = ((xx - cx) / (w / 5)) ** 2 + ((yy - cy) / (h / 7)) ** 2 <= 1
+    img = np.where(inside, 50.0, bg) + rng.normal(0, 8, (h, w))
+    speck = rng.random((h, w))
+    img[speck < 0.005] = 0
+    img[speck > 0.995] = 255
+    frames.append(np.clip(img, 0, 255).astype(np.uint8))
+path = os.path.join(work, "frames.gray")
+with open(path, "wb") as f:
+    for fr in frames:
+        f.write(fr.tobytes())
+
+def disk(r):
+    y, x = np.mgrid[-r:r + 1, -r:r + 1]
+    return (x * x + y * y <= r * r).astype(np.uint8)
+
+K10, K2 = disk(10), disk(2)
+N = w * h
+S_IDX = np.arange(511, dtype=np.int64)
+
+def pipeline_fast(img):
+    # OpenCV's own gain: saturate(round(k I + k C)) in floating point.
+    c = cv2.morphologyEx(img, cv2.MORPH_CLOSE, K10)
+    k = 255.0 * N / float(cv2.sumElems(img)[0])
+    e = cv2.addWeighted(img, k, c, k, 0.0)
+    t, b = cv2.threshold(e, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
+    m = cv2.morphologyEx(b, cv2.MORPH_OPEN, K2)
+    return t, cv2.moments(m, binaryImage=True)
+
+def pipeline_exact(img):
+    # The exact integer gain of REFERENCE.md 2.3, as a 511-entry table on I + C.
+    c = cv2.morphologyEx(img, cv2.MORPH_CLOSE, K10)
+    s = int(img.sum(dtype=np.uint64))
+    table = np.minimum(255, (2 * 255 * N * S_IDX + s) // (2 * s)).astype(np.uint8)
+    e = np.take(table, cv2.add(img, c, dtype=cv2.CV_16U))
+    t, b = cv2.threshold(e, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
+    m = cv2.morphologyEx(b, cv2.MORPH_OPEN, K2)
+    return t, cv2.moments(m, binaryImage=True)
+
+os.sched_setaffinity(0, {core})
+def best_ms(fn):
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for fr in frames:
+            fn(fr)
+        best = min(best, (time.perf_counter() - t0) / len(frames) * 1e3)
+    return best
+
+for fr in frames[:5]:
+    pipeline_fast(fr)
+ocv_fast = best_ms(pipeline_fast)
+ocv_exact = best_ms(pipeline_exact)
+t0 = time.perf_counter()
+for fr in frames:
+    cv2.morphologyEx(fr, cv2.MORPH_CLOSE, K10)
+ocv_close = (time.perf_counter() - t0) / len(frames) * 1e3
+
+# ibvs stream, pinned to the same core, reading the same frames from a file on stdin.
+ibvs_wall, ibvs_inproc, lines = float("inf"), float("inf"), None
+for _ in range(repeats):
+    with open(path, "rb") as fin:
+        t0 = time.perf_counter()
+        p = subprocess.run(["taskset", "-c", str(core), binary, "stream", "--backend", "cpu",
+                            "--width", str(w), "--height", str(h)],
+                           stdin=fin, capture_output=True, check=True)
+        wall = (time.perf_counter() - t0) / frames_n * 1e3
+    fps = float(p.stderr.decode().split("(")[1].split(" frames/s")[0])
+    ibvs_wall, ibvs_inproc = min(ibvs_wall, wall), min(ibvs_inproc, 1e3 / fps)
+    lines = p.stdout.decode().splitlines()
+
+agree = 0
+for fr, line in zip(frames, lines):
+    t, m = pipeline_exact(fr)
+    j = json.loads(line)
+    if (not j["lost"] and int(t) == j["threshold"] and int(m["m00"]) == j["moments"]["m00"]
+            and int(m["m10"]) == j["moments"]["m10"] and int(m["m01"]) == j["moments"]["m01"]):
+        agree += 1
+
+print(f"frames: {frames_n} of {w}x{h}, core {core}, best of {repeats}")
+print(f"cpu: {open('/proc/cpuinfo').read().split('model name')[1].split(':')[1].splitlines()[0].strip()}")
+print(f"opencv {cv2.__version__} closing only:            {ocv_close:8.3f} ms/frame")
+print(f"opencv pipeline (addWeighted gain):       {ocv_fast:8.3f} ms/frame")
+print(f"opencv pipeline (exact table gain):       {ocv_exact:8.3f} ms/frame")
+print(f"ibvs stream --backend cpu (in-process):   {ibvs_inproc:8.3f} ms/frame")
+print(f"ibvs stream --backend cpu (process wall): {ibvs_wall:8.3f} ms/frame")
+print(f"frames where threshold and m00, m10, m01 agree with OpenCV (exact gain): {agree}/{frames_n}")
+ocv = min(ocv_fast, ocv_exact)
+print(f"ratio (faster OpenCV / ibvs in-process):  {ocv / ibvs_inproc:6.2f}x")
+print(f"ratio (faster OpenCV / ibvs process wall): {ocv / ibvs_wall:6.2f}x")
+PYEOF
+
+"$PY" "$WORK/bench.py" "$FRAMES" "$WIDTH" "$HEIGHT" "$CORE" "$REPEATS" "$BIN" "$WORK"

@@ -1,0 +1,252 @@
+//! Grayscale dilation and erosion with the flat disk as a union of chords (REFERENCE.md 2.2).
+//!
+//! The disk of radius `r` is the union of its horizontal chords `[-w(dy), w(dy)] x {dy}`. Each
+//! frame row gets one sparse table of running maxima (minima) over windows of length `2^k`, from
+//! which the row's maximum over every distinct chord width is two lookups per pixel; the output
+//! row is then the maximum over the `2r + 1` chord rows above and below it. That is
+//! `O(log r + r)` per pixel, all of it u8 max/min over whole rows that the compiler vectorizes.
+//!
+//! Border rule (as the reference): only in-image pixels count, which is the same as padding with
+//! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
+//! image are skipped.
+
+use crate::vision::disk_half_widths;
+
+/// A lattice operation on u8 (max for dilation, min for erosion) and its identity element.
+pub trait Lattice {
+    /// The identity: `op(ID, x) = x` (the border padding).
+    const ID: u8;
+    /// The binary operation.
+    fn op(a: u8, b: u8) -> u8;
+}
+
+/// Maximum (dilation); pads with 0.
+pub struct Max;
+/// Minimum (erosion); pads with 255.
+pub struct Min;
+
+impl Lattice for Max {
+    const ID: u8 = 0;
+    #[inline(always)]
+    fn op(a: u8, b: u8) -> u8 {
+        a.max(b)
+    }
+}
+
+impl Lattice for Min {
+    const ID: u8 = 255;
+    #[inline(always)]
+    fn op(a: u8, b: u8) -> u8 {
+        a.min(b)
+    }
+}
+
+/// `out[i] = op(a[i], b[i])` over whole rows (vectorized by the compiler).
+#[inline(always)]
+fn combine_into<L: Lattice>(out: &mut [u8], a: &[u8], b: &[u8]) {
+    for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
+        *o = L::op(x, y);
+    }
+}
+
+/// Disk morphology for one frame size and radius, with every buffer allocated once.
+#[derive(Debug, Clone)]
+pub struct DiskMorph {
+    width: usize,
+    height: usize,
+    /// Rows above and below that take part: `min(r, height - 1)`.
+    dmax: usize,
+    /// Distinct chord half widths (clamped to `width - 1`), ascending.
+    widths: Vec<usize>,
+    /// For each `|dy|` in `0..=dmax`, the index of its width in `widths`.
+    width_of_d: Vec<usize>,
+    /// Row padding on each side: the largest width.
+    pad: usize,
+    /// Sparse-table levels of the padded row, each of length `width + 2 pad`.
+    levels: Vec<Vec<u8>>,
+    /// The chord-maxima rows of the last `2 dmax + 1` frame rows, one per distinct width.
+    ring: Vec<u8>,
+    /// Ring offsets of the chord rows that one output row combines (reused per row).
+    sources: Vec<usize>,
+}
+
+impl DiskMorph {
+    /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
+    pub fn new(width: usize, height: usize, r: u32) -> Self {
+        let dmax = (r as usize).min(height.saturating_sub(1));
+        let half = disk_half_widths(r);
+        let r = r as usize;
+        let clamped: Vec<usize> = (0..=dmax)
+            .map(|d| (half[r + d] as usize).min(width.saturating_sub(1)))
+            .collect();
+        let mut widths = clamped.clone();
+        widths.sort_unstable();
+        widths.dedup();
+        let width_of_d = clamped
+            .iter()
+            .map(|w| widths.binary_search(w).unwrap_or(0))
+            .collect();
+        let pad = widths.last().copied().unwrap_or(0);
+        let padded_len = width + 2 * pad;
+        // Levels 0..=K with 2^K <= 2 pad + 1, the longest window.
+        let top = usize::BITS - 1 - (2 * pad + 1).leading_zeros();
+        let levels = (0..=top).map(|_| vec![0u8; padded_len]).collect();
+        let ring = vec![0u8; (2 * dmax + 1) * widths.len() * width];
+        Self {
+            width,
+            height,
+            dmax,
+            widths,
+            width_of_d,
+            pad,
+            levels,
+            ring,
+            sources: Vec::with_capacity(2 * dmax + 1),
+        }
+    }
+
+    /// The frame size this was made for.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Fills the ring slot of frame row `z` with the row's maximum over every chord width.
+    #[inline(always)]
+    fn chord_rows<L: Lattice>(&mut self, row: &[u8], z: usize) {
+        let (w, pad) = (self.width, self.pad);
+        {
+            let base = &mut self.levels[0];
+            base[..pad].fill(L::ID);
+            base[pad..pad + w].copy_from_slice(row);
+            base[pad + w..].fill(L::ID);
+        }
+        let len = w + 2 * pad;
+        for k in 1..self.levels.len() {
+            let step = 1usize << (k - 1);
+            let (lower, upper) = self.levels.split_at_mut(k);
+            let prev = &lower[k - 1];
+            let n = len + 1 - 2 * step;
+            combine_into::<L>(&mut upper[0][..n], &prev[..n], &prev[step..step + n]);
+        }
+        let nw = self.widths.len();
+        let slot = z % (2 * self.dmax + 1);
+        for (i, &cw) in self.widths.iter().enumerate() {
+            let span = 2 * cw + 1;
+            let k = (usize::BITS - 1 - span.leading_zeros()) as usize;
+            let lvl = &self.levels[k];
+            let a = &lvl[pad - cw..pad - cw + w];
+            let b = &lvl[pad + cw + 1 - (1 << k)..][..w];
+            let out = &mut self.ring[(slot * nw + i) * w..][..w];
+            combine_into::<L>(out, a, b);
+        }
+    }
+
+    /// Writes output row `y`: the combination of the chord rows `y - dmax ..= y + dmax`.
+    #[inline(always)]
+    fn output_row<L: Lattice>(&mut self, y: usize, out: &mut [u8]) {
+        let (w, nw, ring_rows) = (self.width, self.widths.len(), 2 * self.dmax + 1);
+        self.sources.clear();
+        for d in 0..=self.dmax {
+            let k = self.width_of_d[d];
+            if d <= y {
+                self.sources.push((((y - d) % ring_rows) * nw + k) * w);
+            }
+            if d > 0 && y + d < self.height {
+                self.sources.push((((y + d) % ring_rows) * nw + k) * w);
+            }
+        }
+        combine_rows::<L>(&self.ring, &self.sources, w, out);
+    }
+
+    /// Dilation (`L = Max`) or erosion (`L = Min`) of `src` into `dst` (both `width x height`).
+    #[inline(always)]
+    pub fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
+        let (w, h) = (self.width, self.height);
+        debug_assert_eq!(src.len(), w * h);
+        debug_assert_eq!(dst.len(), w * h);
+        for z in 0..h {
+            self.chord_rows::<L>(&src[z * w..][..w], z);
+            if z >= self.dmax {
+                let y = z - self.dmax;
+                self.output_row::<L>(y, &mut dst[y * w..][..w]);
+            }
+        }
+        // The last `dmax` rows have no rows below the image to wait for.
+        for y in h.saturating_sub(self.dmax)..h {
+            self.output_row::<L>(y, &mut dst[y * w..][..w]);
+        }
+    }
+}
+
+/// `out = op` over the rows of `ring` starting at `sources`, in register-sized column blocks so
+/// the accumulator never leaves the registers.
+#[inline(always)]
+fn combine_rows<L: Lattice>(ring: &[u8], sources: &[usize], w: usize, out: &mut [u8]) {
+    const B: usize = 64;
+    let mut x = 0;
+    while x + B <= w {
+        let mut acc = [L::ID; B];
+        for &o in sources {
+            let s = &ring[o + x..o + x + B];
+            for i in 0..B {
+                acc[i] = L::op(acc[i], s[i]);
+            }
+        }
+        out[x..x + B].copy_from_slice(&acc);
+        x += B;
+    }
+    if x < w {
+        let tail = &mut out[x..w];
+        tail.fill(L::ID);
+        for &o in sources {
+            for (a, &s) in tail.iter_mut().zip(&ring[o + x..o + w]) {
+                *a = L::op(*a, s);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision;
+    use image::GrayImage;
+
+    fn pseudo_random(w: u32, h: u32, seed: u32) -> GrayImage {
+        let mut x = seed.wrapping_mul(2654435761).wrapping_add(1);
+        GrayImage::from_fn(w, h, |_, _| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            image::Luma([(x >> 24) as u8])
+        })
+    }
+
+    #[test]
+    fn chords_match_the_reference_dilation_and_erosion() {
+        for &(w, h, r) in &[
+            (1, 1, 3),
+            (7, 1, 2),
+            (1, 9, 4),
+            (13, 11, 0),
+            (65, 17, 5),
+            (20, 30, 40),
+        ] {
+            let img = pseudo_random(w, h, w * 31 + h + r);
+            let mut m = DiskMorph::new(w as usize, h as usize, r);
+            let mut out = vec![0u8; (w * h) as usize];
+            m.apply::<Max>(img.as_raw(), &mut out);
+            assert_eq!(
+                out,
+                vision::dilate(&img, r).into_raw(),
+                "dilate {w}x{h} r={r}"
+            );
+            m.apply::<Min>(img.as_raw(), &mut out);
+            assert_eq!(
+                out,
+                vision::erode(&img, r).into_raw(),
+                "erode {w}x{h} r={r}"
+            );
+        }
+    }
+}

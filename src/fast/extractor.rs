@@ -1,0 +1,257 @@
+//! [`FastExtractor`]: the fast CPU front end, made once per frame size, bit-exact with
+//! [`crate::vision::ReferenceExtractor`].
+
+use super::closing::{DiskMorph, Max, Min};
+use super::gain::{SumHistogram, gain_table, pixel_sum};
+use super::mask::BitMask;
+use super::moments::moments_of_bits;
+use super::otsu::{binarize_bits, object_limit};
+use super::speckle::BitDiskMorph;
+use crate::vision::{
+    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, otsu_threshold,
+};
+use image::GrayImage;
+
+/// The instruction set the kernels were compiled for, chosen once at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The target's baseline (SSE2 on x86_64).
+    Baseline,
+    /// AVX2 with BMI1/2, POPCNT and LZCNT (x86_64, detected at run time).
+    Avx2,
+}
+
+impl Isa {
+    /// The best instruction set this CPU supports.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("bmi1")
+                && std::arch::is_x86_feature_detected!("bmi2")
+                && std::arch::is_x86_feature_detected!("popcnt")
+                && std::arch::is_x86_feature_detected!("lzcnt")
+            {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+}
+
+/// Every buffer of one frame size.
+#[derive(Debug, Clone)]
+struct Buffers {
+    width: usize,
+    height: usize,
+    close: DiskMorph,
+    speckle: BitDiskMorph,
+    dilated: Vec<u8>,
+    closed: Vec<u8>,
+    hist: SumHistogram,
+    binary: BitMask,
+    eroded: BitMask,
+    mask: BitMask,
+}
+
+impl Buffers {
+    fn new(width: usize, height: usize, params: &Params) -> Self {
+        let n = width * height;
+        Self {
+            width,
+            height,
+            close: DiskMorph::new(width, height, params.radius),
+            speckle: BitDiskMorph::new(width, height, params.speckle_radius),
+            dilated: vec![0; n],
+            closed: vec![0; n],
+            hist: SumHistogram::default(),
+            binary: BitMask::new(width, height),
+            eroded: BitMask::new(width, height),
+            mask: BitMask::new(width, height),
+        }
+    }
+}
+
+/// What one frame left in the buffers: enough for the result and for every stage image.
+struct Outcome {
+    gain: GainTable,
+    threshold: u8,
+}
+
+/// The whole pipeline on one frame; `#[inline(always)]` so that each instruction-set wrapper
+/// compiles every kernel for its own target features.
+#[inline(always)]
+fn run_frame(b: &mut Buffers, params: &Params, px: &[u8]) -> Result<Outcome, VisionError> {
+    let gain = gain_table(pixel_sum(px), px.len() as u64)?;
+    b.close.apply::<Max>(px, &mut b.dilated);
+    b.close.apply::<Min>(&b.dilated, &mut b.closed);
+    b.hist.count(px, &b.closed);
+    let threshold = otsu_threshold(&b.hist.enhanced(&gain))?;
+    let limit = object_limit(&gain, threshold);
+    binarize_bits(px, &b.closed, limit, params.polarity, &mut b.binary);
+    if params.speckle_radius == 0 {
+        b.mask.words_mut().copy_from_slice(b.binary.words());
+    } else {
+        b.speckle.open(&b.binary, &mut b.eroded, &mut b.mask);
+    }
+    Ok(Outcome { gain, threshold })
+}
+
+/// [`run_frame`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2, BMI1/2, POPCNT and LZCNT.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2,popcnt,lzcnt")]
+unsafe fn run_frame_avx2(
+    b: &mut Buffers,
+    params: &Params,
+    px: &[u8],
+) -> Result<Outcome, VisionError> {
+    run_frame(b, params, px)
+}
+
+/// The fast CPU front end (REFERENCE.md 2): closing by the union of chords, fused gain and
+/// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
+///
+/// Made once per frame size (a frame of another size re-sizes the buffers once); in steady state
+/// a frame allocates nothing. Its outputs equal [`crate::vision::ReferenceExtractor`]'s exactly.
+///
+/// ```
+/// use ibvs::vision::{FeatureExtractor, Params, ReferenceExtractor};
+/// let frame = image::GrayImage::from_fn(64, 48, |u, v| {
+///     let inside = (u as i32 - 30).pow(2) + (v as i32 - 20).pow(2) < 150;
+///     image::Luma([if inside { 40 } else { 180 + (u % 7) as u8 }])
+/// });
+/// let params = Params { radius: 3, ..Params::default() };
+/// let mut fast = ibvs::fast::FastExtractor::new(64, 48, params);
+/// let mut reference = ReferenceExtractor { params };
+/// assert_eq!(fast.extract(&frame).unwrap(), reference.extract(&frame).unwrap());
+/// ```
+#[derive(Debug, Clone)]
+pub struct FastExtractor {
+    params: Params,
+    isa: Isa,
+    buffers: Option<Buffers>,
+}
+
+impl FastExtractor {
+    /// An extractor for `width x height` frames (buffers allocated now).
+    pub fn new(width: u32, height: u32, params: Params) -> Self {
+        let mut e = Self::with_params(params);
+        e.buffers = Some(Buffers::new(width as usize, height as usize, &params));
+        e
+    }
+
+    /// An extractor whose buffers are sized by the first frame.
+    pub fn with_params(params: Params) -> Self {
+        Self {
+            params,
+            isa: Isa::detect(),
+            buffers: None,
+        }
+    }
+
+    /// Uses the kernels of `isa` if this CPU supports it, else keeps the detected ones (for
+    /// comparing instruction sets).
+    pub fn with_isa(mut self, isa: Isa) -> Self {
+        if isa == Isa::Baseline || Isa::detect() == isa {
+            self.isa = isa;
+        }
+        self
+    }
+
+    /// The instruction set in use.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// The front-end parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    fn buffers(&mut self, width: usize, height: usize) -> &mut Buffers {
+        let b = match self.buffers.take() {
+            Some(b) if b.width == width && b.height == height => b,
+            _ => Buffers::new(width, height, &self.params),
+        };
+        self.buffers.insert(b)
+    }
+
+    fn run(
+        &mut self,
+        width: u32,
+        height: u32,
+        px: &[u8],
+    ) -> Result<(Outcome, &Buffers), VisionError> {
+        let expected = width as usize * height as usize;
+        if width == 0 || height == 0 {
+            return Err(VisionError::EmptyImage { width, height });
+        }
+        if px.len() != expected {
+            return Err(VisionError::SizeMismatch {
+                width,
+                height,
+                expected,
+                got: px.len(),
+            });
+        }
+        let (params, isa) = (self.params, self.isa);
+        let b = self.buffers(width as usize, height as usize);
+        let out = match isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx2` is only chosen when the CPU reports every feature it enables.
+            Isa::Avx2 => unsafe { run_frame_avx2(b, &params, px) },
+            _ => run_frame(b, &params, px),
+        }?;
+        Ok((out, b))
+    }
+
+    /// Processes a `width x height` frame given as row-major pixels, without allocating.
+    pub fn extract_pixels(
+        &mut self,
+        width: u32,
+        height: u32,
+        pixels: &[u8],
+    ) -> Result<FrameResult, VisionError> {
+        let (out, b) = self.run(width, height, pixels)?;
+        Ok(FrameResult {
+            sum: out.gain.sum,
+            threshold: out.threshold,
+            moments: moments_of_bits(&b.mask),
+        })
+    }
+}
+
+impl FeatureExtractor for FastExtractor {
+    fn name(&self) -> &str {
+        "cpu"
+    }
+
+    fn extract(&mut self, frame: &GrayImage) -> Result<FrameResult, VisionError> {
+        self.extract_pixels(frame.width(), frame.height(), frame.as_raw())
+    }
+
+    fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError> {
+        let (out, b) = self.run(frame.width(), frame.height(), frame.as_raw())?;
+        let (w, h) = (frame.width(), frame.height());
+        let closed =
+            GrayImage::from_raw(w, h, b.closed.clone()).ok_or(VisionError::EmptyImage {
+                width: w,
+                height: h,
+            })?;
+        let enhanced = GrayImage::from_fn(w, h, |u, v| {
+            let i = (v * w + u) as usize;
+            image::Luma([out.gain.table[usize::from(frame.as_raw()[i]) + usize::from(b.closed[i])]])
+        });
+        Ok(Stages {
+            closed,
+            enhanced,
+            binary: b.binary.to_gray(),
+            mask: b.mask.to_gray(),
+            gain: out.gain,
+            threshold: out.threshold,
+        })
+    }
+}

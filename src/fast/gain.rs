@@ -1,0 +1,153 @@
+//! The gain of eq. 2.7 and the histogram of the enhanced frame, fused (REFERENCE.md 2.3-2.4).
+//!
+//! `E = table[I + C]` depends only on `s = I + C` (0..=510), so the histogram of `E` is the
+//! 511-bin histogram of `s` pushed through the table: the enhanced frame itself is never written.
+
+use crate::vision::{GainTable, VisionError};
+
+/// Sum of the pixels, `S` of eq. 2.7 (vectorized: u32 partial sums over blocks that cannot
+/// overflow).
+#[inline(always)]
+pub fn pixel_sum(pixels: &[u8]) -> u64 {
+    // 255 * 2^24 < 2^32.
+    pixels
+        .chunks(1 << 24)
+        .map(|c| u64::from(c.iter().map(|&p| u32::from(p)).sum::<u32>()))
+        .sum()
+}
+
+/// The gain table of a frame with pixel sum `sum` and `pixels` pixels, equal to
+/// [`GainTable::from_sum`] entry for entry, with two divisions instead of 511.
+///
+/// `E(s) = min(255, floor((510 N s + S) / (2 S)))`: the numerator grows by `510 N` per step, so
+/// quotient and remainder are carried from one entry to the next.
+///
+/// ```
+/// let fast = ibvs::fast::gain_table(123_456, 1000).unwrap();
+/// assert_eq!(fast, ibvs::vision::GainTable::from_sum(123_456, 1000).unwrap());
+/// ```
+pub fn gain_table(sum: u64, pixels: u64) -> Result<GainTable, VisionError> {
+    if sum == 0 {
+        return Err(VisionError::AllBlack);
+    }
+    let den = 2 * u128::from(sum);
+    let step = 510 * u128::from(pixels);
+    let (q_step, r_step) = (step / den, step % den);
+    // s = 0: numerator S < 2S, so the quotient is 0 and the remainder S.
+    let (mut q, mut rem) = (0u128, u128::from(sum));
+    let mut table = [255u8; 511];
+    for e in table.iter_mut() {
+        if q >= 255 {
+            break;
+        }
+        *e = q as u8;
+        q += q_step;
+        rem += r_step;
+        if rem >= den {
+            rem -= den;
+            q += 1;
+        }
+    }
+    Ok(GainTable { sum, pixels, table })
+}
+
+/// Per-thread-free histogram of `s = I + C`, in four interleaved sub-histograms so that runs of
+/// equal values do not serialize on one counter.
+#[derive(Debug, Clone)]
+pub struct SumHistogram {
+    bins: Box<[[u32; 512]; 4]>,
+    total: [u64; 511],
+}
+
+impl Default for SumHistogram {
+    fn default() -> Self {
+        Self {
+            bins: Box::new([[0; 512]; 4]),
+            total: [0; 511],
+        }
+    }
+}
+
+impl SumHistogram {
+    /// Counts `s = I + C` over two equally long pixel slices.
+    #[inline(always)]
+    pub fn count(&mut self, img: &[u8], closed: &[u8]) {
+        self.total = [0; 511];
+        // u32 bins: flush before any can reach 2^32.
+        for (ib, cb) in img.chunks(1 << 30).zip(closed.chunks(1 << 30)) {
+            for b in self.bins.iter_mut() {
+                b.fill(0);
+            }
+            let [h0, h1, h2, h3] = &mut *self.bins;
+            let mut i4 = ib.chunks_exact(4);
+            let mut c4 = cb.chunks_exact(4);
+            for (i, c) in (&mut i4).zip(&mut c4) {
+                h0[usize::from(i[0]) + usize::from(c[0])] += 1;
+                h1[usize::from(i[1]) + usize::from(c[1])] += 1;
+                h2[usize::from(i[2]) + usize::from(c[2])] += 1;
+                h3[usize::from(i[3]) + usize::from(c[3])] += 1;
+            }
+            for (&i, &c) in i4.remainder().iter().zip(c4.remainder()) {
+                h0[usize::from(i) + usize::from(c)] += 1;
+            }
+            for (s, t) in self.total.iter_mut().enumerate() {
+                *t += u64::from(h0[s]) + u64::from(h1[s]) + u64::from(h2[s]) + u64::from(h3[s]);
+            }
+        }
+    }
+
+    /// The histogram of `s` (entry `s` counts the pixels with `I + C = s`).
+    pub fn of_sum(&self) -> &[u64; 511] {
+        &self.total
+    }
+
+    /// The 256-bin histogram of `E = table[s]`, the input of Otsu's method.
+    pub fn enhanced(&self, gain: &GainTable) -> [u64; 256] {
+        let mut h = [0u64; 256];
+        for (s, &n) in self.total.iter().enumerate() {
+            h[usize::from(gain.table[s])] += n;
+        }
+        h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn incremental_table_equals_the_exact_division_eq_2_7() {
+        for &(sum, n) in &[
+            (1u64, 1u64),
+            (255, 1),
+            (1, 1000),
+            (127 * 300, 300),
+            (307_200 * 97 + 13, 307_200),
+            (u64::from(u32::MAX) * 200, u64::from(u32::MAX)),
+        ] {
+            assert_eq!(
+                gain_table(sum, n).unwrap(),
+                GainTable::from_sum(sum, n).unwrap(),
+                "S={sum} N={n}"
+            );
+        }
+        assert_eq!(gain_table(0, 5), Err(VisionError::AllBlack));
+    }
+
+    #[test]
+    fn sum_histogram_counts_every_pixel() {
+        let img: Vec<u8> = (0..1001u32).map(|i| (i * 7 % 256) as u8).collect();
+        let closed: Vec<u8> = (0..1001u32).map(|i| (i * 13 % 256) as u8).collect();
+        let mut h = SumHistogram::default();
+        h.count(&img, &closed);
+        let mut naive = [0u64; 511];
+        for (&i, &c) in img.iter().zip(&closed) {
+            naive[usize::from(i) + usize::from(c)] += 1;
+        }
+        assert_eq!(h.of_sum(), &naive);
+        assert_eq!(
+            pixel_sum(&img),
+            img.iter().map(|&p| u64::from(p)).sum::<u64>()
+        );
+    }
+}

@@ -1,0 +1,234 @@
+//! The fast CPU front end equals the reference bit for bit (REFERENCE.md 2): every stage image,
+//! the gain table, the threshold and the exact moments, on property-test corpora and on held-out
+//! 640x480 frames; and in steady state it allocates nothing.
+
+use ibvs::fast::{FastExtractor, FrameProcessor, Isa};
+use ibvs::vision::{self, FeatureExtractor, Params, Polarity, ReferenceExtractor};
+use image::{GrayImage, Luma};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Counts the allocations of the threads that ask for it.
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+// SAFETY: forwards every call to the system allocator unchanged.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+/// The kinds of frame in the corpus.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    /// Uniform noise.
+    Noise,
+    /// A dark ellipse on an uneven background, with noise and salt-and-pepper speckles.
+    Object,
+    /// A very dark frame (mean near 0, many black pixels).
+    Dark,
+    /// One gray level everywhere (Otsu has no threshold).
+    Flat,
+    /// All black (the gain is undefined).
+    Black,
+    /// A few levels in large blocks (many ties in the histogram).
+    Blocks,
+}
+
+fn frame(w: u32, h: u32, kind: Kind, seed: u64) -> GrayImage {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (cx, cy) = (rng.gen_range(0.0..w as f64), rng.gen_range(0.0..h as f64));
+    let (ax, ay) = (
+        rng.gen_range(0.5..(w as f64).max(1.0)),
+        rng.gen_range(0.5..(h as f64).max(1.0)),
+    );
+    let level: u8 = rng.gen_range(1..=255);
+    GrayImage::from_fn(w, h, |u, v| {
+        let (x, y) = (u as f64, v as f64);
+        let p = match kind {
+            Kind::Noise => rng.r#gen::<u8>(),
+            Kind::Object => {
+                let bg = 150.0 + 60.0 * (x / 37.0).sin() * (y / 23.0).cos();
+                let inside = ((x - cx) / ax).powi(2) + ((y - cy) / ay).powi(2) <= 1.0;
+                let base = if inside { 45.0 } else { bg };
+                let speck = rng.gen_range(0..100);
+                if speck == 0 {
+                    0.0
+                } else if speck == 1 {
+                    255.0
+                } else {
+                    (base + rng.gen_range(-12.0..12.0)).clamp(0.0, 255.0)
+                }
+            }
+            Kind::Dark => {
+                if rng.gen_range(0..4) == 0 {
+                    rng.gen_range(0.0..6.0)
+                } else {
+                    0.0
+                }
+            }
+            Kind::Flat => f64::from(level),
+            Kind::Black => 0.0,
+            Kind::Blocks => f64::from(((u / 3 + v / 5) % 4) as u8 * 60 + level % 10),
+        };
+        Luma([p as u8])
+    })
+}
+
+/// Every output of the fast path equals the reference's, errors included.
+fn check(img: &GrayImage, params: Params, isa: Isa) -> Result<(), TestCaseError> {
+    let mut fast = FastExtractor::with_params(params).with_isa(isa);
+    let mut reference = ReferenceExtractor { params };
+    let (f, r) = (fast.stages(img), reference.stages(img));
+    match (&f, &r) {
+        (Ok(f), Ok(r)) => {
+            prop_assert_eq!(&f.closed, &r.closed, "closed image");
+            prop_assert_eq!(&f.enhanced, &r.enhanced, "enhanced image");
+            prop_assert_eq!(f.threshold, r.threshold, "threshold");
+            prop_assert_eq!(&f.binary, &r.binary, "binary mask");
+            prop_assert_eq!(&f.mask, &r.mask, "opened mask");
+            prop_assert_eq!(&f.gain, &r.gain, "gain table");
+        }
+        _ => prop_assert_eq!(&f, &r, "errors"),
+    }
+    prop_assert_eq!(
+        fast.extract(img),
+        reference.extract(img),
+        "threshold and moments"
+    );
+    Ok(())
+}
+
+fn kinds() -> impl Strategy<Value = Kind> {
+    prop_oneof![
+        Just(Kind::Noise),
+        Just(Kind::Object),
+        Just(Kind::Dark),
+        Just(Kind::Flat),
+        Just(Kind::Black),
+        Just(Kind::Blocks),
+    ]
+}
+
+fn isas() -> impl Strategy<Value = Isa> {
+    prop_oneof![Just(Isa::Baseline), Just(Isa::detect())]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+
+    /// Small and thin frames (1x1, 1xN, Nx1, sizes that are no multiple of 64), radii from 0 to
+    /// beyond the frame.
+    #[test]
+    fn fast_equals_reference_on_small_frames(
+        w in 1u32..=70, h in 1u32..=40, r in 0u32..=45, rs in 0u32..=6,
+        kind in kinds(), light in any::<bool>(), seed in any::<u64>(), isa in isas(),
+    ) {
+        let polarity = if light { Polarity::Light } else { Polarity::Dark };
+        check(&frame(w, h, kind, seed), Params { radius: r, speckle_radius: rs, polarity }, isa)?;
+    }
+
+    /// Degenerate shapes with large radii.
+    #[test]
+    fn fast_equals_reference_on_lines(
+        n in 1u32..=200, vertical in any::<bool>(), r in 0u32..=220, rs in 0u32..=9,
+        kind in kinds(), seed in any::<u64>(),
+    ) {
+        let (w, h) = if vertical { (1, n) } else { (n, 1) };
+        check(&frame(w, h, kind, seed), Params { radius: r, speckle_radius: rs, ..Params::default() }, Isa::detect())?;
+    }
+}
+
+/// Held-out camera-size frames with the thesis' parameters (r = 10, rs = 2).
+#[test]
+fn fast_equals_reference_on_held_out_640x480_frames() {
+    for (seed, kind) in [(9001, Kind::Object), (9002, Kind::Noise)] {
+        let img = frame(640, 480, kind, seed);
+        for isa in [Isa::Baseline, Isa::detect()] {
+            check(&img, Params::default(), isa).unwrap();
+        }
+    }
+}
+
+#[test]
+fn steady_state_frames_allocate_nothing() {
+    let (a, b) = (
+        frame(640, 480, Kind::Object, 1),
+        frame(640, 480, Kind::Object, 2),
+    );
+    let mut fast = FastExtractor::new(640, 480, Params::default());
+    fast.extract(&a).unwrap();
+    let n = allocations_in(|| {
+        for img in [&a, &b, &a] {
+            fast.extract(img).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "allocations in three steady-state frames");
+
+    let opened = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, Params::default()).unwrap();
+    let mut proc = FrameProcessor::new(opened.extractor, 640, 480).unwrap();
+    proc.process_pixels(a.as_raw()).unwrap();
+    let n = allocations_in(|| {
+        proc.frame_mut().copy_from_slice(b.as_raw());
+        let obs = proc.process().unwrap();
+        assert!(obs.features.is_ok());
+    });
+    assert_eq!(n, 0, "allocations of the frame processor in steady state");
+}
+
+#[test]
+fn a_frame_of_another_size_is_processed_after_resizing() {
+    let mut fast = FastExtractor::new(32, 24, Params::default());
+    let img = frame(50, 17, Kind::Object, 5);
+    assert_eq!(
+        fast.extract(&img),
+        ReferenceExtractor {
+            params: Params::default()
+        }
+        .extract(&img)
+    );
+    assert_eq!(
+        fast.extract_pixels(50, 17, &img.as_raw()[1..]),
+        Err(vision::VisionError::SizeMismatch {
+            width: 50,
+            height: 17,
+            expected: 850,
+            got: 849
+        })
+    );
+}

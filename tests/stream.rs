@@ -1,0 +1,232 @@
+//! `ibvs stream`: JSON lines per frame, the truncated-frame error, the closed pipe and lost objects.
+
+use ibvs::vision::{FeatureExtractor, Params, ReferenceExtractor};
+use image::{GrayImage, Luma};
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Output, Stdio};
+
+const W: u32 = 64;
+const H: u32 = 48;
+
+fn ibvs() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ibvs"))
+}
+
+/// A dark disk of radius 15 at `(cu, cv)` (wider than the closing's disk) on an uneven bright
+/// background.
+fn object(cu: i32, cv: i32) -> GrayImage {
+    GrayImage::from_fn(W, H, |u, v| {
+        let inside = (u as i32 - cu).pow(2) + (v as i32 - cv).pow(2) <= 225;
+        Luma([if inside {
+            40
+        } else {
+            170 + ((u * 3 + v) % 20) as u8
+        }])
+    })
+}
+
+/// A bright frame with isolated dark pixels only: with `--radius 0` Otsu finds them and the
+/// opening removes them all.
+fn speckles() -> GrayImage {
+    GrayImage::from_fn(W, H, |u, v| {
+        Luma([if u % 9 == 4 && v % 7 == 3 { 10 } else { 200 }])
+    })
+}
+
+fn stream(args: &[&str], input: &[u8]) -> Output {
+    let mut child = ibvs()
+        .arg("stream")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("ibvs starts");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let data = input.to_vec();
+    let writer = std::thread::spawn(move || {
+        let _ = stdin.write_all(&data);
+    });
+    let out = child.wait_with_output().expect("ibvs runs");
+    writer.join().expect("writer");
+    out
+}
+
+fn size_args() -> Vec<String> {
+    vec![
+        "--width".into(),
+        W.to_string(),
+        "--height".into(),
+        H.to_string(),
+    ]
+}
+
+fn lines(out: &Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect()
+}
+
+fn pgm(img: &GrayImage) -> Vec<u8> {
+    let mut v = format!("P5\n# frame\n{} {}\n255\n", img.width(), img.height()).into_bytes();
+    v.extend_from_slice(img.as_raw());
+    v
+}
+
+#[test]
+fn each_frame_gives_one_json_line_with_the_reference_moments() {
+    let frames = [object(20, 20), object(40, 25), object(30, 30)];
+    let raw: Vec<u8> = frames.iter().flat_map(|f| f.as_raw().clone()).collect();
+    let args = size_args();
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.extend(["--backend", "cpu"]);
+    let out = stream(&a, &raw);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got = lines(&out);
+    assert_eq!(got.len(), 3);
+    let mut reference = ReferenceExtractor {
+        params: Params::default(),
+    };
+    for (i, (line, img)) in got.iter().zip(&frames).enumerate() {
+        let r = reference.extract(img).unwrap();
+        assert_eq!(line["index"], i as u64);
+        assert_eq!(line["lost"], false);
+        assert_eq!(line["threshold"], u64::from(r.threshold));
+        assert_eq!(line["moments"]["m00"], r.moments.area());
+        assert_eq!(line["moments"]["m10"], r.moments.get(1, 0) as u64);
+        assert_eq!(line["moments"]["m01"], r.moments.get(0, 1) as u64);
+        let xg = r.moments.get(1, 0) as f64 / r.moments.get(0, 0) as f64 - f64::from(W - 1) / 2.0;
+        assert!((line["features"]["xg"].as_f64().unwrap() - xg).abs() < 1e-9);
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("3 frames") && err.contains("frames/s"),
+        "stderr: {err}"
+    );
+
+    // The same frames as concatenated PGM give the same lines.
+    let pgms: Vec<u8> = frames.iter().flat_map(pgm).collect();
+    a.extend(["--format", "pgm"]);
+    let out_pgm = stream(&a, &pgms);
+    assert!(
+        out_pgm.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out_pgm.stderr)
+    );
+    assert_eq!(lines(&out_pgm), got);
+}
+
+#[test]
+fn a_truncated_last_frame_is_an_error_that_says_how_many_bytes_arrived() {
+    let mut raw = object(20, 20).into_raw();
+    raw.extend_from_slice(&object(30, 30).as_raw()[..1000]);
+    let args = size_args();
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = stream(&a, &raw);
+    assert!(!out.status.success());
+    assert_eq!(lines(&out).len(), 1, "the whole first frame is reported");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("truncated frame 1") && err.contains(&format!("1000 of {} bytes", W * H)),
+        "stderr: {err}"
+    );
+}
+
+#[test]
+fn a_lost_object_gives_a_line_saying_so_and_the_stream_goes_on() {
+    let flat = GrayImage::from_pixel(W, H, Luma([90]));
+    let frames = [object(20, 20), speckles(), flat, object(40, 30)];
+    let raw: Vec<u8> = frames.iter().flat_map(|f| f.as_raw().clone()).collect();
+    let args = size_args();
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.extend(["--backend", "cpu", "--radius", "0"]);
+    let out = stream(&a, &raw);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got = lines(&out);
+    assert_eq!(got.len(), 4);
+    assert_eq!(got[0]["lost"], false);
+    assert_eq!(got[1]["lost"], true);
+    assert!(
+        got[1]["reason"].as_str().unwrap().contains("no object"),
+        "{}",
+        got[1]
+    );
+    assert_eq!(got[2]["lost"], true);
+    assert!(
+        got[2]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("single gray level"),
+        "{}",
+        got[2]
+    );
+    assert_eq!(got[3]["lost"], false);
+    assert_eq!(got[3]["index"], 3);
+}
+
+#[test]
+fn a_closed_stdout_ends_the_stream_quietly() {
+    let mut child = ibvs()
+        .arg("stream")
+        .args(size_args())
+        .args(["--backend", "cpu"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("ibvs starts");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let frame = object(25, 25).into_raw();
+    // Endless frames until ibvs goes away.
+    let writer = std::thread::spawn(move || while stdin.write_all(&frame).is_ok() {});
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut first = String::new();
+    stdout.read_line(&mut first).expect("one line");
+    assert!(first.contains("\"index\":0"), "{first}");
+    drop(stdout);
+    let out = child.wait_with_output().expect("ibvs ends");
+    writer.join().expect("writer");
+    assert!(out.status.success(), "exit {:?}", out.status);
+    assert!(
+        out.stderr.is_empty(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn bad_sizes_and_headers_are_clear_errors() {
+    let out = stream(&["--width", "0", "--height", "5"], b"");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--width and --height must be positive"));
+
+    let args = size_args();
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.extend(["--format", "pgm"]);
+    let wrong = GrayImage::from_pixel(W + 1, H, Luma([100]));
+    let out = stream(&a, &pgm(&wrong));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("frame 0 on stdin is {}x{H}", W + 1)),
+        "stderr: {err}"
+    );
+
+    let out = stream(&a, b"P2\n64 48\n255\n");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a binary PGM"));
+    assert!(!out.status.success());
+
+    // An empty input is zero frames, not an error.
+    let out = stream(&a, b"");
+    assert!(out.status.success());
+    assert!(out.stdout.is_empty());
+}
