@@ -3,7 +3,9 @@
 # eq. 2.7, THRESH_OTSU, the opening, cv2.moments) on one thread against `ibvs stream --backend
 # cpu`, both pinned to the same core, on the same frames in the same run, and prints the ratio.
 #
-# Usage: benches/opencv_compare.sh            (FRAMES=200 WIDTH=640 HEIGHT=480 CORE=0 REPEATS=3)
+# Usage: benches/opencv_compare.sh
+#   environment: FRAMES=200 WIDTH=640 HEIGHT=480 CORE=0 REPEATS=3 PROFILE=release
+#   VENV=<dir> reuses a virtual environment that already has opencv-python-headless and numpy.
 # Needs python3 (with venv) and network access the first time; the venv is kept under target/.
 set -euo pipefail
 
@@ -22,8 +24,9 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 PY="$VENV/bin/python"
 
-(cd "$ROOT" && cargo build --release --locked --quiet --bin ibvs)
-BIN="$ROOT/target/release/ibvs"
+PROFILE=${PROFILE:-release}
+(cd "$ROOT" && cargo build --profile "$PROFILE" --locked --quiet --bin ibvs)
+if [ "$PROFILE" = dev ]; then BIN="$ROOT/target/debug/ibvs"; else BIN="$ROOT/target/$PROFILE/ibvs"; fi
 
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT

@@ -81,7 +81,7 @@ fn frame(w: u32, h: u32, kind: Kind, seed: u64) -> GrayImage {
     GrayImage::from_fn(w, h, |u, v| {
         let (x, y) = (u as f64, v as f64);
         let p = match kind {
-            Kind::Noise => rng.r#gen::<u8>(),
+            Kind::Noise => f64::from(rng.r#gen::<u8>()),
             Kind::Object => {
                 let bg = 150.0 + 60.0 * (x / 37.0).sin() * (y / 23.0).cos();
                 let inside = ((x - cx) / ax).powi(2) + ((y - cy) / ay).powi(2) <= 1.0;
@@ -203,12 +203,14 @@ fn steady_state_frames_allocate_nothing() {
     let opened = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, Params::default()).unwrap();
     let mut proc = FrameProcessor::new(opened.extractor, 640, 480).unwrap();
     proc.process_pixels(a.as_raw()).unwrap();
+    let mut obs = None;
     let n = allocations_in(|| {
         proc.frame_mut().copy_from_slice(b.as_raw());
-        let obs = proc.process().unwrap();
-        assert!(obs.features.is_ok());
+        obs = Some(proc.process());
     });
     assert_eq!(n, 0, "allocations of the frame processor in steady state");
+    let reference = ReferenceExtractor { params: Params::default() }.extract(&b);
+    assert_eq!(obs.unwrap().unwrap().moments, reference.unwrap().moments);
 }
 
 #[test]

@@ -12,11 +12,11 @@ fn ibvs() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ibvs"))
 }
 
-/// A dark disk of radius 15 at `(cu, cv)` (wider than the closing's disk) on an uneven bright
-/// background.
+/// A dark 37x25 ellipse at `(cu, cv)` (wider than the closing's disk, and with a defined
+/// orientation) on an uneven bright background.
 fn object(cu: i32, cv: i32) -> GrayImage {
     GrayImage::from_fn(W, H, |u, v| {
-        let inside = (u as i32 - cu).pow(2) + (v as i32 - cv).pow(2) <= 225;
+        let inside = 4 * (u as i32 - cu).pow(2) + 9 * (v as i32 - cv).pow(2) <= 1296;
         Luma([if inside {
             40
         } else {

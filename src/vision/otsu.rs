@@ -38,10 +38,12 @@ pub fn histogram(img: &GrayImage) -> [u64; 256] {
 /// assert_eq!(ibvs::vision::otsu_threshold(&h).unwrap(), 10);
 /// ```
 pub fn otsu_threshold(hist: &[u64; 256]) -> Result<u8, VisionError> {
-    let occupied: Vec<usize> = (0..256).filter(|&i| hist[i] > 0).collect();
-    if occupied.len() < 2 {
+    // Counted without allocating: the fast front end calls this once per frame.
+    let mut occupied = (0..256).filter(|&i| hist[i] > 0);
+    let first = occupied.next();
+    if occupied.next().is_none() {
         return Err(VisionError::SingleLevel {
-            level: occupied.first().copied().unwrap_or(0) as u8,
+            level: first.unwrap_or(0) as u8,
         });
     }
     let n: u128 = hist.iter().map(|&c| u128::from(c)).sum();
