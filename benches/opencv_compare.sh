@@ -5,7 +5,11 @@
 #
 # Usage: benches/opencv_compare.sh
 #   environment: FRAMES=200 WIDTH=640 HEIGHT=480 CORE=0 REPEATS=3 PROFILE=release
-#   VENV=<dir> reuses a virtual environment that already has opencv-python-headless and numpy.
+#   VENV=<dir> reuses a virtual environment that already has opencv-python-headless and numpy;
+#   IBVS_BIN=<path> times that binary instead of building one.
+# Both sides are timed in CPU time (process time of the Python process with one OpenCV thread;
+# user + system time of the ibvs child, start-up included) and in wall time: on a shared machine
+# the CPU times are the comparable numbers.
 # Needs python3 (with venv) and network access the first time; the venv is kept under target/.
 set -euo pipefail
 
@@ -25,14 +29,18 @@ fi
 PY="$VENV/bin/python"
 
 PROFILE=${PROFILE:-release}
-(cd "$ROOT" && cargo build --profile "$PROFILE" --locked --quiet --bin ibvs)
-if [ "$PROFILE" = dev ]; then BIN="$ROOT/target/debug/ibvs"; else BIN="$ROOT/target/$PROFILE/ibvs"; fi
+if [ -n "${IBVS_BIN:-}" ]; then
+    BIN="$IBVS_BIN"
+else
+    (cd "$ROOT" && cargo build --profile "$PROFILE" --locked --quiet --bin ibvs)
+    if [ "$PROFILE" = dev ]; then BIN="$ROOT/target/debug/ibvs"; else BIN="$ROOT/target/$PROFILE/ibvs"; fi
+fi
 
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 
 cat > "$WORK/bench.py" <<'PYEOF'
-import json, os, subprocess, sys, time
+import json, os, resource, subprocess, sys, time
 import numpy as np
 import cv2
 
@@ -87,34 +95,35 @@ def pipeline_exact(img):
 
 os.sched_setaffinity(0, {core})
 def best_ms(fn):
-    best = float("inf")
+    """Best of `repeats` runs over all frames: (CPU ms per frame, wall ms per frame)."""
+    cpu, wall = float("inf"), float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         for fr in frames:
             fn(fr)
-        best = min(best, (time.perf_counter() - t0) / len(frames) * 1e3)
-    return best
+        cpu = min(cpu, (time.process_time() - c0) / len(frames) * 1e3)
+        wall = min(wall, (time.perf_counter() - t0) / len(frames) * 1e3)
+    return cpu, wall
 
 for fr in frames[:5]:
     pipeline_fast(fr)
 ocv_fast = best_ms(pipeline_fast)
 ocv_exact = best_ms(pipeline_exact)
-t0 = time.perf_counter()
-for fr in frames:
-    cv2.morphologyEx(fr, cv2.MORPH_CLOSE, K10)
-ocv_close = (time.perf_counter() - t0) / len(frames) * 1e3
+ocv_close = best_ms(lambda fr: cv2.morphologyEx(fr, cv2.MORPH_CLOSE, K10))
 
 # ibvs stream, pinned to the same core, reading the same frames from a file on stdin.
-ibvs_wall, ibvs_inproc, lines = float("inf"), float("inf"), None
+ibvs_cpu, ibvs_wall, lines = float("inf"), float("inf"), None
 for _ in range(repeats):
     with open(path, "rb") as fin:
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         p = subprocess.run(["taskset", "-c", str(core), binary, "stream", "--backend", "cpu",
                             "--width", str(w), "--height", str(h)],
                            stdin=fin, capture_output=True, check=True)
         wall = (time.perf_counter() - t0) / frames_n * 1e3
-    fps = float(p.stderr.decode().split("(")[1].split(" frames/s")[0])
-    ibvs_wall, ibvs_inproc = min(ibvs_wall, wall), min(ibvs_inproc, 1e3 / fps)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = ((r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)) / frames_n * 1e3
+    ibvs_cpu, ibvs_wall = min(ibvs_cpu, cpu), min(ibvs_wall, wall)
     lines = p.stdout.decode().splitlines()
 
 agree = 0
@@ -125,17 +134,17 @@ for fr, line in zip(frames, lines):
             and int(m["m10"]) == j["moments"]["m10"] and int(m["m01"]) == j["moments"]["m01"]):
         agree += 1
 
-print(f"frames: {frames_n} of {w}x{h}, core {core}, best of {repeats}")
+print(f"frames: {frames_n} of {w}x{h}, core {core}, best of {repeats}; ms per frame (CPU / wall)")
 print(f"cpu: {open('/proc/cpuinfo').read().split('model name')[1].split(':')[1].splitlines()[0].strip()}")
-print(f"opencv {cv2.__version__} closing only:            {ocv_close:8.3f} ms/frame")
-print(f"opencv pipeline (addWeighted gain):       {ocv_fast:8.3f} ms/frame")
-print(f"opencv pipeline (exact table gain):       {ocv_exact:8.3f} ms/frame")
-print(f"ibvs stream --backend cpu (in-process):   {ibvs_inproc:8.3f} ms/frame")
-print(f"ibvs stream --backend cpu (process wall): {ibvs_wall:8.3f} ms/frame")
+row = lambda name, v: print(f"{name:44s} {v[0]:8.3f} / {v[1]:8.3f}")
+row(f"opencv {cv2.__version__} closing only", ocv_close)
+row("opencv pipeline (addWeighted gain)", ocv_fast)
+row("opencv pipeline (exact table gain)", ocv_exact)
+row("ibvs stream --backend cpu (whole process)", (ibvs_cpu, ibvs_wall))
 print(f"frames where threshold and m00, m10, m01 agree with OpenCV (exact gain): {agree}/{frames_n}")
-ocv = min(ocv_fast, ocv_exact)
-print(f"ratio (faster OpenCV / ibvs in-process):  {ocv / ibvs_inproc:6.2f}x")
-print(f"ratio (faster OpenCV / ibvs process wall): {ocv / ibvs_wall:6.2f}x")
+ocv = min(ocv_fast[0], ocv_exact[0])
+print(f"ratio, CPU time (faster OpenCV pipeline / ibvs): {ocv / ibvs_cpu:6.2f}x")
+print(f"ratio, wall time (faster OpenCV pipeline / ibvs): {min(ocv_fast[1], ocv_exact[1]) / ibvs_wall:6.2f}x")
 PYEOF
 
 "$PY" "$WORK/bench.py" "$FRAMES" "$WIDTH" "$HEIGHT" "$CORE" "$REPEATS" "$BIN" "$WORK"

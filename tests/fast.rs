@@ -209,7 +209,10 @@ fn steady_state_frames_allocate_nothing() {
         obs = Some(proc.process());
     });
     assert_eq!(n, 0, "allocations of the frame processor in steady state");
-    let reference = ReferenceExtractor { params: Params::default() }.extract(&b);
+    let reference = ReferenceExtractor {
+        params: Params::default(),
+    }
+    .extract(&b);
     assert_eq!(obs.unwrap().unwrap().moments, reference.unwrap().moments);
 }
 

@@ -216,7 +216,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut proc = FrameProcessor::new(opened.extractor, args.width, args.height)?;
     let stdin = io::stdin();
-    let mut input = BufReader::with_capacity(1 << 20, stdin.lock());
+    // A small buffer: reads of a whole frame bypass it and land in the frame directly.
+    let mut input = BufReader::with_capacity(1 << 14, stdin.lock());
     let mut out = io::BufWriter::new(io::stdout().lock());
     let start = Instant::now();
     let mut index = 0u64;

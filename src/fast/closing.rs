@@ -178,30 +178,55 @@ impl DiskMorph {
     }
 }
 
-/// `out = op` over the rows of `ring` starting at `sources`, in register-sized column blocks so
-/// the accumulator never leaves the registers.
+/// `out = op` over the rows of `ring` starting at `sources`, folded several rows per pass over
+/// whole rows (eight at a time where it can): no loop-carried dependency through memory, and
+/// one store per vector for up to eight rows loaded.
 #[inline(always)]
 fn combine_rows<L: Lattice>(ring: &[u8], sources: &[usize], w: usize, out: &mut [u8]) {
-    const B: usize = 64;
-    let mut x = 0;
-    while x + B <= w {
-        let mut acc = [L::ID; B];
-        for &o in sources {
-            let s = &ring[o + x..o + x + B];
-            for i in 0..B {
-                acc[i] = L::op(acc[i], s[i]);
-            }
+    let row = |k: usize| &ring[sources[k]..sources[k] + w];
+    let mut k = match sources.len() {
+        0 => {
+            out.fill(L::ID);
+            return;
         }
-        out[x..x + B].copy_from_slice(&acc);
-        x += B;
+        1 => {
+            out.copy_from_slice(row(0));
+            return;
+        }
+        _ => {
+            combine_into::<L>(out, row(0), row(1));
+            2
+        }
+    };
+    while k + 8 <= sources.len() {
+        let r: [&[u8]; 8] = std::array::from_fn(|i| row(k + i));
+        let pairs = r[0].iter().zip(r[1]).zip(r[2].iter().zip(r[3]));
+        let pairs2 = r[4].iter().zip(r[5]).zip(r[6].iter().zip(r[7]));
+        for ((o, ((&a, &b), (&c, &d))), ((&e, &f), (&g, &h))) in
+            out.iter_mut().zip(pairs).zip(pairs2)
+        {
+            let x = L::op(L::op(a, b), L::op(c, d));
+            let y = L::op(L::op(e, f), L::op(g, h));
+            *o = L::op(*o, L::op(x, y));
+        }
+        k += 8;
     }
-    if x < w {
-        let tail = &mut out[x..w];
-        tail.fill(L::ID);
-        for &o in sources {
-            for (a, &s) in tail.iter_mut().zip(&ring[o + x..o + w]) {
-                *a = L::op(*a, s);
-            }
+    while k + 4 <= sources.len() {
+        let (a, b, c, d) = (row(k), row(k + 1), row(k + 2), row(k + 3));
+        for ((((o, &a), &b), &c), &d) in out.iter_mut().zip(a).zip(b).zip(c).zip(d) {
+            *o = L::op(L::op(*o, L::op(a, b)), L::op(c, d));
+        }
+        k += 4;
+    }
+    while k + 2 <= sources.len() {
+        for ((o, &a), &b) in out.iter_mut().zip(row(k)).zip(row(k + 1)) {
+            *o = L::op(*o, L::op(a, b));
+        }
+        k += 2;
+    }
+    if k < sources.len() {
+        for (o, &a) in out.iter_mut().zip(row(k)) {
+            *o = L::op(*o, a);
         }
     }
 }

@@ -4,7 +4,7 @@
 use super::closing::{DiskMorph, Max, Min};
 use super::gain::{SumHistogram, gain_table, pixel_sum};
 use super::mask::BitMask;
-use super::moments::moments_of_bits;
+use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
 use super::speckle::BitDiskMorph;
 use crate::vision::{
@@ -52,6 +52,7 @@ struct Buffers {
     binary: BitMask,
     eroded: BitMask,
     mask: BitMask,
+    power_sums: PowerSumTable,
 }
 
 impl Buffers {
@@ -68,6 +69,7 @@ impl Buffers {
             binary: BitMask::new(width, height),
             eroded: BitMask::new(width, height),
             mask: BitMask::new(width, height),
+            power_sums: PowerSumTable::new(width),
         }
     }
 }
@@ -219,7 +221,7 @@ impl FastExtractor {
         Ok(FrameResult {
             sum: out.gain.sum,
             threshold: out.threshold,
-            moments: moments_of_bits(&b.mask),
+            moments: b.power_sums.moments(&b.mask),
         })
     }
 }

@@ -97,27 +97,64 @@ fn next_zero(row: &[u64], from: usize, width: usize) -> usize {
     }
 }
 
-/// Raw moments `m_pq` (`p + q <= 6`) of a bit mask, equal to [`RawMoments::of_mask`] of its
-/// 0/255 image.
-pub fn moments_of_bits(mask: &BitMask) -> RawMoments {
-    let w = mask.width();
-    let closed_form = w <= CLOSED_FORM_MAX_WIDTH;
-    let mut out = RawMoments::default();
-    for v in 0..mask.height() {
-        let row = mask.row(v);
-        if row.iter().all(|&x| x == 0) {
-            continue;
-        }
-        let mut s = [0u128; MAX_ORDER + 1];
-        let mut u = next_one(row, 0, w);
-        while u < w {
-            let end = next_zero(row, u, w);
-            add_run(&mut s, u, end, closed_form);
-            u = next_one(row, end, w);
-        }
-        out.add_row(v as u64, &s);
+/// Prefix power sums `F_p(x)` for every column boundary `x` of one frame width, so that a run
+/// costs two table lookups instead of two closed forms (whose u128 divisions are slow).
+#[derive(Debug, Clone, Default)]
+pub struct PowerSumTable {
+    width: usize,
+    prefix: Vec<[u128; MAX_ORDER + 1]>,
+}
+
+impl PowerSumTable {
+    /// Widths up to which a table is kept (larger frames use the closed forms directly).
+    const MAX_WIDTH: usize = 8192;
+
+    /// The table for rows of `width` pixels.
+    pub fn new(width: usize) -> Self {
+        let prefix = if width <= Self::MAX_WIDTH {
+            (0..=width as u64).map(prefix_power_sums).collect()
+        } else {
+            Vec::new()
+        };
+        Self { width, prefix }
     }
-    out
+
+    /// Raw moments `m_pq` (`p + q <= 6`) of a bit mask, equal to [`RawMoments::of_mask`] of
+    /// its 0/255 image.
+    pub fn moments(&self, mask: &BitMask) -> RawMoments {
+        let w = mask.width();
+        let table = (w == self.width && !self.prefix.is_empty()).then_some(&self.prefix);
+        let closed_form = w <= CLOSED_FORM_MAX_WIDTH;
+        let mut out = RawMoments::default();
+        for v in 0..mask.height() {
+            let row = mask.row(v);
+            if row.iter().all(|&x| x == 0) {
+                continue;
+            }
+            let mut s = [0u128; MAX_ORDER + 1];
+            let mut u = next_one(row, 0, w);
+            while u < w {
+                let end = next_zero(row, u, w);
+                match table {
+                    Some(t) => {
+                        for p in 0..=MAX_ORDER {
+                            s[p] += t[end][p] - t[u][p];
+                        }
+                    }
+                    None => add_run(&mut s, u, end, closed_form),
+                }
+                u = next_one(row, end, w);
+            }
+            out.add_row(v as u64, &s);
+        }
+        out
+    }
+}
+
+/// Raw moments `m_pq` (`p + q <= 6`) of a bit mask, equal to [`RawMoments::of_mask`] of its
+/// 0/255 image (closed forms per run; [`PowerSumTable`] is the faster form for repeated use).
+pub fn moments_of_bits(mask: &BitMask) -> RawMoments {
+    PowerSumTable::default().moments(mask)
 }
 
 #[cfg(test)]
@@ -151,5 +188,9 @@ mod tests {
         });
         let m = moments_of_bits(&BitMask::from_gray(&img));
         assert_eq!(m, RawMoments::of_mask(&img));
+        assert_eq!(
+            PowerSumTable::new(150).moments(&BitMask::from_gray(&img)),
+            m
+        );
     }
 }

@@ -41,15 +41,22 @@ impl BitLattice for Or {
 #[inline(always)]
 fn shift_down(src: &[u64], off: usize, dst: &mut [u64]) {
     let (q, b) = (off / 64, off % 64);
-    let get = |j: usize| src.get(j).copied().unwrap_or(0);
-    for (j, d) in dst.iter_mut().enumerate() {
-        let lo = get(j + q);
-        *d = if b == 0 {
-            lo
-        } else {
-            (lo >> b) | (get(j + q + 1) << (64 - b))
-        };
+    let avail = src.len().saturating_sub(q);
+    let n = dst.len().min(avail);
+    let s = &src[q.min(src.len())..];
+    if b == 0 {
+        dst[..n].copy_from_slice(&s[..n]);
+    } else {
+        // Whole words with a next word, then the last one.
+        let full = n.min(s.len().saturating_sub(1));
+        for ((d, &lo), &hi) in dst[..full].iter_mut().zip(&s[..full]).zip(&s[1..=full]) {
+            *d = (lo >> b) | (hi << (64 - b));
+        }
+        if full < n {
+            dst[full] = s[full] >> b;
+        }
     }
+    dst[n..].fill(0);
 }
 
 /// `dst` bit `i` = `src` bit `i - off` (0 below `off`).
