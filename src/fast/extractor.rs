@@ -8,7 +8,7 @@ use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
 use super::speckle::BitDiskMorph;
 use crate::vision::{
-    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, otsu_threshold,
+    FeatureExtractor, FrameResult, GainTable, MAX_SIDE, Params, Stages, VisionError, otsu_threshold,
 };
 use image::GrayImage;
 
@@ -190,6 +190,13 @@ impl FastExtractor {
         let expected = width as usize * height as usize;
         if width == 0 || height == 0 {
             return Err(VisionError::EmptyImage { width, height });
+        }
+        if width > MAX_SIDE || height > MAX_SIDE {
+            return Err(VisionError::TooLarge {
+                width,
+                height,
+                max: MAX_SIDE,
+            });
         }
         if px.len() != expected {
             return Err(VisionError::SizeMismatch {

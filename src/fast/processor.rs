@@ -50,7 +50,8 @@ pub struct FrameProcessor {
 }
 
 impl FrameProcessor {
-    /// A processor of `width x height` frames; both must be positive.
+    /// A processor of `width x height` frames; both must be positive and at most
+    /// [`crate::vision::MAX_SIDE`].
     pub fn new(
         extractor: Box<dyn FeatureExtractor>,
         width: u32,
@@ -58,6 +59,10 @@ impl FrameProcessor {
     ) -> Result<Self, VisionError> {
         if width == 0 || height == 0 {
             return Err(VisionError::EmptyImage { width, height });
+        }
+        let max = crate::vision::MAX_SIDE;
+        if width > max || height > max {
+            return Err(VisionError::TooLarge { width, height, max });
         }
         Ok(Self {
             extractor,
