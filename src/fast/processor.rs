@@ -30,7 +30,9 @@ pub struct Observation {
 /// use ibvs::vision::Params;
 ///
 /// let (w, h) = (80u32, 60u32);
-/// let extractor = open(BackendKind::Cpu, Params::default()).unwrap().extractor;
+/// // r = 0 and rs = 0 make the closing and the opening the identity, so the mask is exact.
+/// let params = Params { radius: 0, speckle_radius: 0, ..Params::default() };
+/// let extractor = open(BackendKind::Cpu, params).unwrap().extractor;
 /// let mut proc = FrameProcessor::new(extractor, w, h).unwrap();
 /// // A dark 20x10 rectangle on a bright, slightly uneven background.
 /// for (i, px) in proc.frame_mut().iter_mut().enumerate() {
@@ -39,6 +41,7 @@ pub struct Observation {
 ///     *px = if inside { 30 } else { 200 + (u / 20) as u8 };
 /// }
 /// let obs = proc.process().unwrap();
+/// assert_eq!(proc.backend(), "cpu");
 /// assert_eq!(obs.moments.area(), 200);
 /// let f = obs.features.unwrap();
 /// assert!((f.xg - 0.0).abs() < 1e-9 && f.yg.abs() < 1e-9);
