@@ -156,11 +156,25 @@ fn json_line(index: u64, r: &Result<Observation, VisionError>) -> serde_json::Va
         Ok(o) => o,
     };
     let m = &obs.moments;
-    let moments = json!({
-        "m00": m.get(0, 0), "m10": m.get(1, 0), "m01": m.get(0, 1),
-        "m20": m.get(2, 0), "m11": m.get(1, 1), "m02": m.get(0, 2),
-        "m30": m.get(3, 0), "m21": m.get(2, 1), "m12": m.get(1, 2), "m03": m.get(0, 3),
-    });
+    let mut moments = serde_json::Map::new();
+    for (p, q) in [
+        (0, 0),
+        (1, 0),
+        (0, 1),
+        (2, 0),
+        (1, 1),
+        (0, 2),
+        (3, 0),
+        (2, 1),
+        (1, 2),
+        (0, 3),
+    ] {
+        // Exact integers: a JSON number up to 2^64, a decimal string beyond (huge frames only).
+        let v = m.get(p, q);
+        let v =
+            u64::try_from(v).map_or_else(|_| serde_json::Value::String(v.to_string()), Into::into);
+        moments.insert(format!("m{p}{q}"), v);
+    }
     if m.area() == 0 {
         return json!({
             "index": index, "lost": true, "reason": VisionError::NoObject.to_string(),
