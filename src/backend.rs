@@ -1,5 +1,6 @@
 //! Choosing the front end that processes frames: `--backend auto|cpu|gpu|reference`.
 
+use crate::fast::FastExtractor;
 use crate::gpu::{DEFAULT_BATCH, GpuContext, GpuError, GpuExtractor};
 use crate::vision::{FeatureExtractor, Params, ReferenceExtractor};
 use std::sync::Arc;
@@ -18,7 +19,7 @@ use std::sync::Arc;
 )]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
-    /// The GPU if an adapter exists, else the CPU (with a one-line notice).
+    /// A hardware GPU if one exists, else the fast CPU path (with a one-line notice).
     #[default]
     Auto,
     /// The CPU.
@@ -40,27 +41,46 @@ pub struct Opened {
 /// Opens a backend for the given front-end parameters.
 ///
 /// `gpu` opens the adapter that `WGPU_BACKEND` / `WGPU_ADAPTER_NAME` select (or fails with the
-/// list of adapters found) and reports it in the notice; `auto` does the same but falls back to
-/// the CPU with a one-line notice.
+/// list of adapters found) and reports it in the notice; `auto` takes a hardware GPU if there is
+/// one and otherwise falls back to the fast CPU path with a one-line notice (a software adapter
+/// such as lavapipe only when `WGPU_ADAPTER_NAME` names it).
 pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
     match kind {
-        BackendKind::Auto => match open_gpu(params) {
-            Ok(opened) => Ok(opened),
-            Err(e) => Ok(Opened {
-                extractor: Box::new(ReferenceExtractor { params }),
-                notice: Some(format!("no usable GPU ({e}): using the CPU")),
-            }),
-        },
-        BackendKind::Cpu | BackendKind::Reference => Ok(Opened {
+        BackendKind::Auto => {
+            let fallback = |why: String| Opened {
+                extractor: Box::new(FastExtractor::with_params(params)),
+                notice: Some(format!("{why}: using the CPU")),
+            };
+            match GpuContext::from_env() {
+                Err(e) => Ok(fallback(format!("no usable GPU ({e})"))),
+                // A software rasterizer (lavapipe) is far slower than the CPU path; `auto` uses
+                // it only when asked for by name. `--backend gpu` always takes it.
+                Ok(ctx)
+                    if ctx.info().device_type == wgpu::DeviceType::Cpu
+                        && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
+                {
+                    Ok(fallback(format!(
+                        "only a software GPU adapter ({}) was found",
+                        ctx.info().name
+                    )))
+                }
+                Ok(ctx) => Ok(open_gpu(ctx, params)
+                    .unwrap_or_else(|e| fallback(format!("the GPU could not be used ({e})")))),
+            }
+        }
+        BackendKind::Cpu => Ok(Opened {
+            extractor: Box::new(FastExtractor::with_params(params)),
+            notice: None,
+        }),
+        BackendKind::Reference => Ok(Opened {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: None,
         }),
-        BackendKind::Gpu => Ok(open_gpu(params)?),
+        BackendKind::Gpu => Ok(open_gpu(GpuContext::from_env()?, params)?),
     }
 }
 
-fn open_gpu(params: Params) -> Result<Opened, GpuError> {
-    let ctx = GpuContext::from_env()?;
+fn open_gpu(ctx: GpuContext, params: Params) -> Result<Opened, GpuError> {
     let notice = format!("GPU adapter: {}", ctx.describe());
     let extractor = GpuExtractor::new(Arc::new(ctx), params, DEFAULT_BATCH)?;
     Ok(Opened {
