@@ -1,10 +1,20 @@
 //! `ibvs scenarios`: lists the built-in scenarios.
 
+use ibvs::sim::{BUILTIN, Scenario};
+
 /// Arguments of `ibvs scenarios`.
 #[derive(clap::Args, Debug)]
 pub struct Args {}
 
-/// Runs `ibvs scenarios`.
+/// Runs `ibvs scenarios`: one line per built-in scenario, its name and description.
 pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`ibvs scenarios` is not built yet")
+    for (name, _) in BUILTIN {
+        let desc = match Scenario::builtin(name) {
+            Some(Ok((sc, _))) => sc.description,
+            Some(Err(e)) => format!("(invalid: {e})"),
+            None => String::new(),
+        };
+        println!("{name:<12} {desc}");
+    }
+    Ok(())
 }

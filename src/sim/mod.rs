@@ -1,1 +1,18 @@
 //! The closed-loop simulator: scenarios, renderer and the servo loop.
+//!
+//! A [`Scenario`] (TOML, `scenarios/*.toml`) describes the camera, the robot, the target, the
+//! scene's disturbances and the controller. [`render`] draws what the camera sees at a robot
+//! pose; [`run::simulate`] closes the loop through the vision front end and the control law and
+//! returns everything in memory; [`output`] writes it to disk (summary, log, frames, plots).
+
+pub mod error;
+pub mod output;
+pub mod render;
+pub mod run;
+pub mod scenario;
+pub mod target;
+
+pub use error::SimError;
+pub use render::{Frame, Scene, render};
+pub use run::{RunOptions, RunResult, StopReason, simulate};
+pub use scenario::{BUILTIN, Scenario};

@@ -1,0 +1,71 @@
+//! Errors of the simulator: bad scenarios, unreachable poses and output failures.
+
+use thiserror::Error;
+
+/// Why a scenario could not be loaded or simulated.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// The scenario file could not be read.
+    #[error("cannot read scenario file {file}: {source}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The scenario is not valid TOML or does not match the schema (unknown key, wrong type).
+    #[error("scenario {file}: {message}")]
+    Parse {
+        /// The file (or built-in name).
+        file: String,
+        /// The parser's message, which names the key and the line.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("scenario {file}: key `{key}` = {value}: {why}")]
+    Invalid {
+        /// The file (or built-in name).
+        file: String,
+        /// The dotted key.
+        key: String,
+        /// The offending value, as written.
+        value: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// No built-in scenario has this name and no such file exists.
+    #[error("no built-in scenario or file named `{0}` (built-in: {1})")]
+    UnknownScenario(String, String),
+    /// The robot model could not be built.
+    #[error("scenario {file}: robot: {message}")]
+    Robot {
+        /// The file (or built-in name).
+        file: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A pose of the scenario cannot be reached by the robot.
+    #[error("scenario {file}: the {which} camera pose is not reachable: {message}")]
+    Unreachable {
+        /// The file (or built-in name).
+        file: String,
+        /// `"taught"` or `"initial"`.
+        which: &'static str,
+        /// The inverse-kinematics error.
+        message: String,
+    },
+    /// The control law could not be set up or taught.
+    #[error("control: {0}")]
+    Control(String),
+    /// The camera sees no usable object at the taught pose, so nothing can be taught.
+    #[error("teaching failed at the taught pose: {0}")]
+    Teach(String),
+    /// Writing the outputs failed.
+    #[error("cannot write {path}: {message}")]
+    Output {
+        /// The file or folder.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}

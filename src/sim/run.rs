@@ -1,0 +1,609 @@
+//! The closed loop (eye-in-hand, dynamic look-and-move; thesis ch. 4-5).
+//!
+//! Teaching (stage 1): inverse kinematics places the camera at the taught pose, the frame seen
+//! there is processed and the law records `s_d`. Then every iteration renders the frame at the
+//! robot's current pose, runs the front end, builds the controller's [`Observation`] (its camera
+//! model, the eq. 3.54 depth estimate), steps the law, turns the camera twist into joint rates by
+//! resolved-rate control and integrates them over `dt`. The loop stops with a [`StopReason`].
+//!
+//! [`simulate`] returns everything in memory; [`super::output`] writes it.
+
+use super::render::{Frame, Scene, render};
+use super::scenario::{PoseFrame, Scenario, Source};
+use super::SimError;
+use crate::control::{CameraModel, Method, Observation, ServoLaw, make_law};
+use crate::features::ThesisFeatures;
+use crate::robot;
+use crate::vision::{FeatureExtractor, RawMoments, VisionError};
+use image::GrayImage;
+use nalgebra::{DVector, Isometry3, Vector6};
+use serde::Serialize;
+
+/// Options of a run that are not part of the scenario.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Overrides the scenario's iteration cap.
+    pub max_iterations: Option<u32>,
+    /// Keep no frames (studies that only want numbers).
+    pub skip_frames: bool,
+}
+
+/// Why the loop stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopKind {
+    /// The last stage's error fell below its threshold.
+    Converged,
+    /// No object, or too few object pixels, in the frame.
+    ObjectLost,
+    /// A joint reached its limit.
+    JointLimit,
+    /// The robot's Jacobian is singular (or nearly).
+    Singularity,
+    /// A non-finite value appeared (depth, twist, joint rates).
+    NonFinite,
+    /// The control law refused the observation.
+    ControlError,
+    /// The iteration cap was reached.
+    IterationCap,
+}
+
+/// The stop kind and a sentence saying why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StopReason {
+    /// The kind.
+    pub kind: StopKind,
+    /// What happened, for people.
+    pub detail: String,
+}
+
+/// One iteration of the loop.
+#[derive(Debug, Clone, Serialize)]
+pub struct LogRow {
+    /// Iteration (0 = the first frame after teaching).
+    pub iteration: u32,
+    /// Simulated time (s).
+    pub time: f64,
+    /// The law's active stage.
+    pub stage: u8,
+    /// Thesis features `[xg, yg, a, alpha, sx, sy]` (controller's camera model; alpha in rad).
+    pub features: [f64; 6],
+    /// `features - desired` (alpha wrapped to a half turn).
+    pub errors: [f64; 6],
+    /// Norm of the active stage's error, as the law computes it.
+    pub law_error_norm: f64,
+    /// Camera twist `(vx, vy, vz, wx, wy, wz)`, camera frame (m/s, rad/s).
+    pub twist: [f64; 6],
+    /// Joint values at the frame (rad or m).
+    pub joints: Vec<f64>,
+    /// Depth estimate of eq. 3.54 (m).
+    pub depth_estimate: f64,
+    /// True depth of the target's centre (m).
+    pub depth_true: f64,
+    /// Camera position in the world (m).
+    pub camera_position: [f64; 3],
+    /// Camera pose error against the taught pose: (m, degrees).
+    pub pose_error: (f64, f64),
+}
+
+/// First and last iteration of a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct StageSpan {
+    /// The stage (2, 3, 4).
+    pub stage: u8,
+    /// Its first iteration.
+    pub first: u32,
+    /// Its last iteration.
+    pub last: u32,
+}
+
+/// Camera pose error against the taught pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PoseError {
+    /// Distance between the camera origins (m).
+    pub translation_m: f64,
+    /// Angle of the relative rotation (degrees).
+    pub rotation_deg: f64,
+}
+
+/// Everything a run produced, in memory.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// Where it came from.
+    pub source: String,
+    /// The law's name.
+    pub law: String,
+    /// The front end's name.
+    pub backend: String,
+    /// Whether the law reached its final threshold.
+    pub converged: bool,
+    /// Why it stopped.
+    pub reason: StopReason,
+    /// Iterations run.
+    pub iterations: u32,
+    /// Simulated time (s).
+    pub sim_time: f64,
+    /// Stages in the order visited.
+    pub stages: Vec<StageSpan>,
+    /// Thesis features at the taught pose (`s_d`).
+    pub desired: [f64; 6],
+    /// Thesis features of the first frame.
+    pub initial: Option<[f64; 6]>,
+    /// Thesis features of the last frame.
+    pub final_features: Option<[f64; 6]>,
+    /// The law's own feature vector, desired values and errors at the last step.
+    pub final_law: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Final camera pose error.
+    pub final_pose_error: PoseError,
+    /// Final depth estimate and true depth (m).
+    pub final_depth: (f64, f64),
+    /// Depth estimate and true depth at the taught pose (m).
+    pub taught_depth: (f64, f64),
+    /// One row per iteration.
+    pub log: Vec<LogRow>,
+    /// Named frames: taught, initial, the first frame of each stage, final.
+    pub frames: Vec<(String, GrayImage)>,
+    /// Image size.
+    pub image_size: (u32, u32),
+    /// The controller's principal point.
+    pub principal: (f64, f64),
+    /// Target outline in the world (for the 3-D plot).
+    pub target_outline: Vec<[f64; 3]>,
+    /// Target centre in the world.
+    pub target_centre: [f64; 3],
+    /// Camera position at the taught pose.
+    pub taught_position: [f64; 3],
+    /// Joint values at the taught pose and at the start.
+    pub taught_joints: Vec<f64>,
+}
+
+/// The JSON summary of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary<'a> {
+    scenario: &'a str,
+    source: &'a str,
+    method: &'a str,
+    backend: &'a str,
+    converged: bool,
+    stop: StopKind,
+    reason: &'a str,
+    iterations: u32,
+    simulated_time_s: f64,
+    stages: &'a [StageSpan],
+    feature_names: [&'static str; 6],
+    desired_features: [f64; 6],
+    initial_features: Option<[f64; 6]>,
+    final_features: Option<[f64; 6]>,
+    final_feature_errors: Option<[f64; 6]>,
+    final_law: Option<serde_json::Value>,
+    final_pose_error: PoseError,
+    final_depth_estimate_m: f64,
+    final_depth_true_m: f64,
+    taught_depth_estimate_m: f64,
+    taught_depth_true_m: f64,
+}
+
+impl RunResult {
+    /// The summary written to `summary.json` (alpha in degrees).
+    pub fn summary(&self) -> Summary<'_> {
+        let deg = |f: [f64; 6]| {
+            let mut g = f;
+            g[3] = g[3].to_degrees();
+            g
+        };
+        Summary {
+            scenario: &self.scenario,
+            source: &self.source,
+            method: &self.law,
+            backend: &self.backend,
+            converged: self.converged,
+            stop: self.reason.kind,
+            reason: &self.reason.detail,
+            iterations: self.iterations,
+            simulated_time_s: self.sim_time,
+            stages: &self.stages,
+            feature_names: ["xg", "yg", "area", "alpha_deg", "sx", "sy"],
+            desired_features: deg(self.desired),
+            initial_features: self.initial.map(deg),
+            final_features: self.final_features.map(deg),
+            final_feature_errors: self.log.last().map(|r| deg(r.errors)),
+            final_law: self.final_law.as_ref().map(|(s, d, e)| {
+                serde_json::json!({ "features": s, "desired": d, "errors": e })
+            }),
+            final_pose_error: self.final_pose_error,
+            final_depth_estimate_m: self.final_depth.0,
+            final_depth_true_m: self.final_depth.1,
+            taught_depth_estimate_m: self.taught_depth.0,
+            taught_depth_true_m: self.taught_depth.1,
+        }
+    }
+}
+
+/// Angle wrapped to `(-pi/2, pi/2]`: alpha is an axis orientation, defined modulo a half turn.
+fn wrap_half_turn(a: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let mut x = a % PI;
+    if x > FRAC_PI_2 {
+        x -= PI;
+    } else if x <= -FRAC_PI_2 {
+        x += PI;
+    }
+    x
+}
+
+/// The pose error of `cam` against `taught`.
+pub fn pose_error(cam: &Isometry3<f64>, taught: &Isometry3<f64>) -> PoseError {
+    let d = taught.inverse() * cam;
+    PoseError {
+        translation_m: (cam.translation.vector - taught.translation.vector).norm(),
+        rotation_deg: d.rotation.angle().to_degrees(),
+    }
+}
+
+fn thesis_features(m: &RawMoments, cam: &CameraModel) -> Option<[f64; 6]> {
+    let mu = m.central().ok()?;
+    let f = ThesisFeatures::from_central(&mu, cam.u0, cam.v0).ok()?;
+    let a = f.to_array();
+    a.iter().all(|x| x.is_finite()).then_some(a)
+}
+
+fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// What the front end made of a frame, for the law.
+struct Seen {
+    moments: RawMoments,
+    mask: Option<GrayImage>,
+}
+
+fn look(
+    extractor: &mut dyn FeatureExtractor,
+    frame: &Frame,
+    want_mask: bool,
+) -> Result<Seen, VisionError> {
+    if want_mask {
+        let s = extractor.stages(&frame.image)?;
+        Ok(Seen {
+            moments: RawMoments::of_mask(&s.mask),
+            mask: Some(s.mask),
+        })
+    } else {
+        Ok(Seen {
+            moments: extractor.extract(&frame.image)?.moments,
+            mask: None,
+        })
+    }
+}
+
+/// Runs a scenario's closed loop with the given front end. `progress` is called after every
+/// iteration with (iteration, stage, law error norm).
+pub fn simulate(
+    sc: &Scenario,
+    source: &Source,
+    extractor: &mut dyn FeatureExtractor,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(u32, u8, f64),
+) -> Result<RunResult, SimError> {
+    let file = source.label.clone();
+    let urdf = sc.urdf_text(source)?;
+    let chain = robot::Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip).map_err(|e| {
+        SimError::Robot {
+            file: file.clone(),
+            message: e.to_string(),
+        }
+    })?;
+    let scene = Scene::from_scenario(sc);
+    let target_pose = sc.target.pose.isometry();
+    let (u0, v0) = sc.camera.principal();
+    let model = CameraModel {
+        focal: sc.camera.focal * sc.model.focal_scale,
+        u0: u0 + sc.model.principal_point_offset[0],
+        v0: v0 + sc.model.principal_point_offset[1],
+    };
+    let want_mask = sc.control.method == Method::Points;
+    let mut law: Box<dyn ServoLaw> = make_law(&sc.control);
+
+    // Stage 1: teaching at the taught pose, placed by inverse kinematics.
+    let taught_goal = target_pose * sc.taught.isometry();
+    let seed = chain.home();
+    let q_taught = robot::ik(&chain, &taught_goal, &seed, &robot::IkOptions::default())
+        .map_err(|e| SimError::Unreachable {
+            file: file.clone(),
+            which: "taught",
+            message: e.to_string(),
+        })?
+        .q;
+    let cam_taught = chain.fk(&q_taught);
+    let taught_frame = render(&scene, &cam_taught, 0);
+    let taught_seen = look(extractor, &taught_frame, want_mask)
+        .map_err(|e| SimError::Teach(e.to_string()))?;
+    let taught_depth = robot::depth::optical_axis_depth(&cam_taught)
+        .map_err(|e| SimError::Teach(e.to_string()))?;
+    let desired = thesis_features(&taught_seen.moments, &model).ok_or_else(|| {
+        SimError::Teach("the thesis features are undefined in the taught image".into())
+    })?;
+    law.teach(&Observation {
+        moments: &taught_seen.moments,
+        mask: taught_seen.mask.as_ref(),
+        camera: model,
+        depth: taught_depth,
+    })
+    .map_err(|e| SimError::Teach(e.to_string()))?;
+
+    // The start: joint values, or a camera pose through IK seeded at the taught configuration.
+    let mut q: DVector<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
+        (Some(j), _) => {
+            if j.len() != chain.dof() {
+                return Err(SimError::Invalid {
+                    file: file.clone(),
+                    key: "initial.joints_deg".into(),
+                    value: format!("{} values", j.len()),
+                    why: format!("the robot has {} joints", chain.dof()),
+                });
+            }
+            DVector::from_iterator(
+                j.len(),
+                j.iter()
+                    .zip(chain.joint_kinds())
+                    .map(|(x, revolute)| if revolute { x.to_radians() } else { *x }),
+            )
+        }
+        (None, Some(p)) => {
+            let goal = match sc.initial.frame {
+                PoseFrame::Target => target_pose * p.isometry(),
+                PoseFrame::World => p.isometry(),
+            };
+            robot::ik(
+                &chain,
+                &goal,
+                &q_taught,
+                &robot::IkOptions::default(),
+            )
+            .map_err(|e| SimError::Unreachable {
+                file: file.clone(),
+                which: "initial",
+                message: e.to_string(),
+            })?
+            .q
+        }
+        (None, None) => unreachable!("validated: one of joints_deg and camera"),
+    };
+
+    let cap = opts.max_iterations.unwrap_or(sc.sim.max_iterations);
+    let dt = sc.sim.dt;
+    let rate_opts = robot::RateOptions::default();
+    let mut frames: Vec<(String, GrayImage)> = Vec::new();
+    if !opts.skip_frames {
+        frames.push(("taught".into(), taught_frame.image.clone()));
+    }
+    let mut log: Vec<LogRow> = Vec::new();
+    let mut stages: Vec<StageSpan> = Vec::new();
+    let mut initial = None;
+    let mut last_features = None;
+    let mut final_law = None;
+    let mut converged = false;
+    let mut reason = StopReason {
+        kind: StopKind::IterationCap,
+        detail: format!("the iteration cap ({cap}) was reached before convergence"),
+    };
+    let mut last_frame: Option<Frame> = None;
+    let mut last_cam = chain.fk(&q);
+    let mut last_depth = (f64::NAN, f64::NAN);
+    let mut iterations = 0;
+
+    'outer: for it in 0..cap {
+        let cam = chain.fk(&q);
+        last_cam = cam;
+        let frame = render(&scene, &cam, u64::from(it) + 1);
+        let pe = pose_error(&cam, &cam_taught);
+        let stop = |kind, detail: String| StopReason { kind, detail };
+        let seen = match look(extractor, &frame, want_mask) {
+            Ok(s) => s,
+            Err(e) => {
+                reason = stop(StopKind::ObjectLost, format!("object lost at iteration {it}: {e}"));
+                last_frame = Some(frame);
+                break;
+            }
+        };
+        if seen.moments.area() < sc.sim.min_object_pixels {
+            reason = stop(
+                StopKind::ObjectLost,
+                format!(
+                    "object lost at iteration {it}: {} object pixels (fewer than {})",
+                    seen.moments.area(),
+                    sc.sim.min_object_pixels
+                ),
+            );
+            last_frame = Some(frame);
+            break;
+        }
+        let depth = match robot::depth::optical_axis_depth(&cam) {
+            Ok(z) if z.is_finite() && z > 0.0 => z,
+            Ok(z) => {
+                reason = stop(StopKind::NonFinite, format!("depth estimate {z} at iteration {it}"));
+                last_frame = Some(frame);
+                break;
+            }
+            Err(e) => {
+                reason = stop(
+                    StopKind::NonFinite,
+                    format!("no depth estimate at iteration {it}: {e}"),
+                );
+                last_frame = Some(frame);
+                break;
+            }
+        };
+        last_depth = (depth, frame.true_depth);
+        let features = thesis_features(&seen.moments, &model);
+        let step = match law.step(&Observation {
+            moments: &seen.moments,
+            mask: seen.mask.as_ref(),
+            camera: model,
+            depth,
+        }) {
+            Ok(s) => s,
+            Err(e) => {
+                reason = stop(
+                    StopKind::ControlError,
+                    format!("the control law stopped at iteration {it}: {e}"),
+                );
+                last_frame = Some(frame);
+                break;
+            }
+        };
+        if !step.twist.iter().all(|x| x.is_finite()) {
+            reason = stop(
+                StopKind::NonFinite,
+                format!("non-finite camera twist at iteration {it}"),
+            );
+            last_frame = Some(frame);
+            break;
+        }
+        let f = features.unwrap_or([f64::NAN; 6]);
+        if initial.is_none() {
+            initial = features;
+        }
+        last_features = features.or(last_features);
+        let mut errors = [0.0; 6];
+        for k in 0..6 {
+            errors[k] = f[k] - desired[k];
+        }
+        errors[3] = wrap_half_turn(errors[3]);
+        let tw: Vector6<f64> = step.twist;
+        log.push(LogRow {
+            iteration: it,
+            time: f64::from(it) * dt,
+            stage: step.stage,
+            features: f,
+            errors,
+            law_error_norm: step.error_norm,
+            twist: [tw[0], tw[1], tw[2], tw[3], tw[4], tw[5]],
+            joints: q.iter().copied().collect(),
+            depth_estimate: depth,
+            depth_true: frame.true_depth,
+            camera_position: p3(&cam.translation.vector),
+            pose_error: (pe.translation_m, pe.rotation_deg),
+        });
+        final_law = Some((step.features.clone(), step.desired.clone(), step.errors.clone()));
+        iterations = it + 1;
+        match stages.last_mut() {
+            Some(s) if s.stage == step.stage => s.last = it,
+            _ => {
+                stages.push(StageSpan {
+                    stage: step.stage,
+                    first: it,
+                    last: it,
+                });
+                if !opts.skip_frames {
+                    let name = if it == 0 {
+                        "initial".to_string()
+                    } else {
+                        format!("stage{}_start_{it:05}", step.stage)
+                    };
+                    frames.push((name, frame.image.clone()));
+                }
+            }
+        }
+        progress(it, step.stage, step.error_norm);
+        if step.converged {
+            converged = true;
+            reason = stop(
+                StopKind::Converged,
+                format!(
+                    "stage {} error {:.4} below its threshold at iteration {it}",
+                    step.stage, step.error_norm
+                ),
+            );
+            last_frame = Some(frame);
+            break;
+        }
+        let rate = match robot::resolved_rate(&chain, &q, &tw, dt, &rate_opts) {
+            Ok(r) => r,
+            Err(e) => {
+                let kind = if e.to_string().contains("singular") {
+                    StopKind::Singularity
+                } else {
+                    StopKind::JointLimit
+                };
+                reason = stop(kind, format!("resolved-rate control failed at iteration {it}: {e}"));
+                last_frame = Some(frame);
+                break;
+            }
+        };
+        if !rate.qdot.iter().all(|x| x.is_finite()) {
+            reason = stop(StopKind::NonFinite, format!("non-finite joint rates at iteration {it}"));
+            last_frame = Some(frame);
+            break 'outer;
+        }
+        if let Some(j) = rate.limits_hit.first() {
+            reason = stop(
+                StopKind::JointLimit,
+                format!("joint {j} reached its limit at iteration {it}"),
+            );
+            last_frame = Some(frame);
+            break;
+        }
+        q += &rate.qdot * dt;
+        last_frame = Some(frame);
+    }
+    if !opts.skip_frames {
+        if let Some(fr) = &last_frame {
+            frames.push(("final".into(), fr.image.clone()));
+        }
+    }
+    let target_outline = scene.target.iter().map(|p| [p.x, p.y, p.z]).collect();
+    Ok(RunResult {
+        scenario: sc.name.clone(),
+        source: source.label.clone(),
+        law: law.name().to_string(),
+        backend: extractor.name().to_string(),
+        converged,
+        reason,
+        iterations,
+        sim_time: f64::from(iterations) * dt,
+        stages,
+        desired,
+        initial,
+        final_features: last_features,
+        final_law,
+        final_pose_error: pose_error(&last_cam, &cam_taught),
+        final_depth: last_depth,
+        taught_depth: (taught_depth, taught_frame.true_depth),
+        log,
+        frames,
+        image_size: (sc.camera.width, sc.camera.height),
+        principal: (model.u0, model.v0),
+        target_outline,
+        target_centre: [scene.target_centre.x, scene.target_centre.y, scene.target_centre.z],
+        taught_position: p3(&cam_taught.translation.vector),
+        taught_joints: q_taught.iter().copied().collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn alpha_error_wraps_to_a_half_turn() {
+        use std::f64::consts::PI;
+        assert!((wrap_half_turn(PI - 0.1) + 0.1).abs() < 1e-12);
+        assert!((wrap_half_turn(-PI + 0.1) - 0.1).abs() < 1e-12);
+        assert!((wrap_half_turn(0.3) - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pose_error_measures_distance_and_angle() {
+        let a = Isometry3::identity();
+        let b = Isometry3::new(
+            nalgebra::Vector3::new(0.003, 0.004, 0.0),
+            nalgebra::Vector3::new(0.0, 0.0, 2f64.to_radians()),
+        );
+        let e = pose_error(&b, &a);
+        assert!((e.translation_m - 0.005).abs() < 1e-12);
+        assert!((e.rotation_deg - 2.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,136 @@
+//! Target outlines: rectangle, n-point star, date core and polygon, as planar polygons.
+//!
+//! Every outline lies in the `z = 0` plane of the target frame (metres) and runs
+//! counter-clockwise (positive signed area), so vertex order never flips a moment's sign.
+
+use super::scenario::Shape;
+use nalgebra::Point2;
+use std::f64::consts::PI;
+
+/// Segments per arc of the date core: the chord error at the tips' radius stays far below a
+/// pixel at any distance a scenario uses.
+const ARC_SEGMENTS: usize = 96;
+
+/// The outline of a shape, counter-clockwise.
+///
+/// ```
+/// use ibvs::sim::scenario::Shape;
+/// let r = ibvs::sim::target::outline(&Shape::Rectangle { width: 0.2, height: 0.1 });
+/// assert!((ibvs::sim::target::signed_area(&r) - 0.02).abs() < 1e-15);
+/// ```
+pub fn outline(shape: &Shape) -> Vec<Point2<f64>> {
+    let mut pts = match shape {
+        Shape::Rectangle { width, height } => {
+            let (a, b) = (width / 2.0, height / 2.0);
+            vec![
+                Point2::new(-a, -b),
+                Point2::new(a, -b),
+                Point2::new(a, b),
+                Point2::new(-a, b),
+            ]
+        }
+        Shape::Star {
+            points,
+            outer_radius,
+            inner_radius,
+            aspect,
+        } => {
+            let n = *points as usize;
+            (0..2 * n)
+                .map(|k| {
+                    let r = if k % 2 == 0 {
+                        *outer_radius
+                    } else {
+                        *inner_radius
+                    };
+                    let t = PI * k as f64 / n as f64;
+                    Point2::new(r * t.cos(), aspect * r * t.sin())
+                })
+                .collect()
+        }
+        Shape::DateCore { length, width } => {
+            // The circle through the tips (+-L/2, 0) and the apex (0, W/2) has radius
+            // R = ((L/2)^2 + (W/2)^2) / W and its centre at (0, W/2 - R).
+            let (h, w) = (length / 2.0, width / 2.0);
+            let r = (h * h + w * w) / (2.0 * w);
+            let c = w - r;
+            let half = (h / r).asin();
+            let mut v = Vec::with_capacity(2 * ARC_SEGMENTS);
+            // Lower arc from the left tip to the right tip (centre (0, -c)), then the upper arc
+            // back (centre (0, c)).
+            for k in 0..ARC_SEGMENTS {
+                let t = -half + 2.0 * half * k as f64 / ARC_SEGMENTS as f64;
+                v.push(Point2::new(r * t.sin(), -c - r * t.cos()));
+            }
+            for k in 0..ARC_SEGMENTS {
+                let t = half - 2.0 * half * k as f64 / ARC_SEGMENTS as f64;
+                v.push(Point2::new(r * t.sin(), c + r * t.cos()));
+            }
+            v
+        }
+        Shape::Polygon { vertices } => vertices.iter().map(|p| Point2::new(p[0], p[1])).collect(),
+    };
+    if signed_area(&pts) < 0.0 {
+        pts.reverse();
+    }
+    pts
+}
+
+/// Signed area of a polygon (shoelace formula; positive when counter-clockwise).
+pub fn signed_area(pts: &[Point2<f64>]) -> f64 {
+    let n = pts.len();
+    (0..n)
+        .map(|i| {
+            let (p, q) = (pts[i], pts[(i + 1) % n]);
+            p.x * q.y - q.x * p.y
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn star_area_matches_its_triangles() {
+        // 2n triangles (origin, tip, notch), each 0.5 R r sin(pi/n).
+        let s = Shape::Star {
+            points: 5,
+            outer_radius: 0.05,
+            inner_radius: 0.02,
+            aspect: 1.0,
+        };
+        let a = signed_area(&outline(&s));
+        let expect = 10.0 * 0.5 * 0.05 * 0.02 * (PI / 5.0).sin();
+        assert!((a - expect).abs() < 1e-15, "{a} vs {expect}");
+    }
+
+    #[test]
+    fn date_core_area_is_two_circular_segments() {
+        let (l, w) = (0.12_f64, 0.06_f64);
+        let pts = outline(&Shape::DateCore {
+            length: l,
+            width: w,
+        });
+        // Each half is a circular segment: R^2 (theta - sin theta) / 2, theta = 2 asin(L/2R).
+        let r = ((l / 2.0).powi(2) + (w / 2.0).powi(2)) / w;
+        let th = 2.0 * (l / 2.0 / r).asin();
+        let exact = r * r * (th - th.sin());
+        let a = signed_area(&pts);
+        assert!(((a - exact) / exact).abs() < 1e-3, "{a} vs {exact}");
+        // Tips on the x axis, apexes at +-W/2.
+        let max_y = pts.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+        let max_x = pts.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+        assert!((max_y - w / 2.0).abs() < 1e-4);
+        assert!((max_x - l / 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn clockwise_polygon_is_reversed() {
+        let s = Shape::Polygon {
+            vertices: vec![[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]],
+        };
+        assert!(signed_area(&outline(&s)) > 0.0);
+    }
+}
