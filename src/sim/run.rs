@@ -16,7 +16,7 @@ use crate::features::ThesisFeatures;
 use crate::robot;
 use crate::vision::{FeatureExtractor, RawMoments, VisionError};
 use image::GrayImage;
-use nalgebra::{DVector, Isometry3, Vector6};
+use nalgebra::{Isometry3, Vector6};
 use serde::Serialize;
 
 /// Options of a run that are not part of the scenario.
@@ -249,6 +249,53 @@ fn thesis_features(m: &RawMoments, cam: &CameraModel) -> Option<[f64; 6]> {
     a.iter().all(|x| x.is_finite()).then_some(a)
 }
 
+/// Below this smallest singular value of the robot Jacobian the loop stops: the arm cannot
+/// follow a general camera twist any more.
+const SINGULAR: f64 = 1e-3;
+
+fn fk(chain: &robot::Chain, q: &[f64], file: &str) -> Result<Isometry3<f64>, SimError> {
+    chain.fk(q).map_err(|e| SimError::Robot {
+        file: file.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// The inverse-kinematics seed: the scenario's, or the middle of every joint's range with the
+/// wrist bent (a camera looking down for the UPJ-class arm).
+fn ik_seed(sc: &Scenario, chain: &robot::Chain, file: &str) -> Result<Vec<f64>, SimError> {
+    match &sc.robot.ik_seed_deg {
+        Some(s) => {
+            let q: Vec<f64> = s
+                .iter()
+                .zip(chain.joints())
+                .map(|(x, j)| if j.kind.is_rotational() { x.to_radians() } else { *x })
+                .collect();
+            chain.check_joints(&q).map_err(|e| SimError::Invalid {
+                file: file.to_string(),
+                key: "robot.ik_seed_deg".into(),
+                value: format!("{s:?}"),
+                why: e.to_string(),
+            })?;
+            Ok(q)
+        }
+        None => {
+            let mut q: Vec<f64> = chain
+                .limits()
+                .iter()
+                .map(|l| {
+                    if l.lower.is_finite() && l.upper.is_finite() {
+                        0.5 * (l.lower + l.upper)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            chain.clamp_to_limits(&mut q);
+            Ok(q)
+        }
+    }
+}
+
 fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
@@ -308,7 +355,7 @@ pub fn simulate(
 
     // Stage 1: teaching at the taught pose, placed by inverse kinematics.
     let taught_goal = target_pose * sc.taught.isometry();
-    let seed = chain.home();
+    let seed = ik_seed(sc, &chain, &file)?;
     let q_taught = robot::ik(&chain, &taught_goal, &seed, &robot::IkOptions::default())
         .map_err(|e| SimError::Unreachable {
             file: file.clone(),
@@ -316,11 +363,12 @@ pub fn simulate(
             message: e.to_string(),
         })?
         .q;
-    let cam_taught = chain.fk(&q_taught);
+    let q_taught: Vec<f64> = q_taught.iter().copied().collect();
+    let cam_taught = fk(&chain, &q_taught, &file)?;
     let taught_frame = render(&scene, &cam_taught, 0);
     let taught_seen = look(extractor, &taught_frame, want_mask)
         .map_err(|e| SimError::Teach(e.to_string()))?;
-    let taught_depth = robot::depth::optical_axis_depth(&cam_taught)
+    let taught_depth = robot::optical_axis_depth(&cam_taught)
         .map_err(|e| SimError::Teach(e.to_string()))?;
     let desired = thesis_features(&taught_seen.moments, &model).ok_or_else(|| {
         SimError::Teach("the thesis features are undefined in the taught image".into())
@@ -334,7 +382,7 @@ pub fn simulate(
     .map_err(|e| SimError::Teach(e.to_string()))?;
 
     // The start: joint values, or a camera pose through IK seeded at the taught configuration.
-    let mut q: DVector<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
+    let mut q: Vec<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
         (Some(j), _) => {
             if j.len() != chain.dof() {
                 return Err(SimError::Invalid {
@@ -344,12 +392,26 @@ pub fn simulate(
                     why: format!("the robot has {} joints", chain.dof()),
                 });
             }
-            DVector::from_iterator(
-                j.len(),
-                j.iter()
-                    .zip(chain.joint_kinds())
-                    .map(|(x, revolute)| if revolute { x.to_radians() } else { *x }),
-            )
+            let q: Vec<f64> = j
+                .iter()
+                .zip(chain.joints())
+                .map(|(x, jt)| {
+                    if jt.kind.is_rotational() {
+                        x.to_radians()
+                    } else {
+                        *x
+                    }
+                })
+                .collect();
+            chain
+                .check_within_limits(&q, 1e-9)
+                .map_err(|e| SimError::Invalid {
+                    file: file.clone(),
+                    key: "initial.joints_deg".into(),
+                    value: format!("{j:?}"),
+                    why: e.to_string(),
+                })?;
+            q
         }
         (None, Some(p)) => {
             let goal = match sc.initial.frame {
@@ -368,6 +430,9 @@ pub fn simulate(
                 message: e.to_string(),
             })?
             .q
+            .iter()
+            .copied()
+            .collect()
         }
         (None, None) => unreachable!("validated: one of joints_deg and camera"),
     };
@@ -390,12 +455,12 @@ pub fn simulate(
         detail: format!("the iteration cap ({cap}) was reached before convergence"),
     };
     let mut last_frame: Option<Frame> = None;
-    let mut last_cam = chain.fk(&q);
+    let mut last_cam = fk(&chain, &q, &file)?;
     let mut last_depth = (f64::NAN, f64::NAN);
     let mut iterations = 0;
 
     'outer: for it in 0..cap {
-        let cam = chain.fk(&q);
+        let cam = fk(&chain, &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
         let pe = pose_error(&cam, &cam_taught);
@@ -420,7 +485,7 @@ pub fn simulate(
             last_frame = Some(frame);
             break;
         }
-        let depth = match robot::depth::optical_axis_depth(&cam) {
+        let depth = match robot::optical_axis_depth(&cam) {
             Ok(z) if z.is_finite() && z > 0.0 => z,
             Ok(z) => {
                 reason = stop(StopKind::NonFinite, format!("depth estimate {z} at iteration {it}"));
@@ -481,7 +546,7 @@ pub fn simulate(
             errors,
             law_error_norm: step.error_norm,
             twist: [tw[0], tw[1], tw[2], tw[3], tw[4], tw[5]],
-            joints: q.iter().copied().collect(),
+            joints: q.clone(),
             depth_estimate: depth,
             depth_true: frame.true_depth,
             camera_position: p3(&cam.translation.vector),
@@ -523,30 +588,48 @@ pub fn simulate(
         let rate = match robot::resolved_rate(&chain, &q, &tw, dt, &rate_opts) {
             Ok(r) => r,
             Err(e) => {
-                let kind = if e.to_string().contains("singular") {
-                    StopKind::Singularity
-                } else {
-                    StopKind::JointLimit
-                };
-                reason = stop(kind, format!("resolved-rate control failed at iteration {it}: {e}"));
+                reason = stop(
+                    StopKind::JointLimit,
+                    format!("resolved-rate control failed at iteration {it}: {e}"),
+                );
                 last_frame = Some(frame);
                 break;
             }
         };
+        if rate.min_singular_value < SINGULAR {
+            reason = stop(
+                StopKind::Singularity,
+                format!(
+                    "the robot is at a singularity at iteration {it} (smallest singular value {:.2e})",
+                    rate.min_singular_value
+                ),
+            );
+            last_frame = Some(frame);
+            break;
+        }
         if !rate.qdot.iter().all(|x| x.is_finite()) {
             reason = stop(StopKind::NonFinite, format!("non-finite joint rates at iteration {it}"));
             last_frame = Some(frame);
             break 'outer;
         }
-        if let Some(j) = rate.limits_hit.first() {
+        if let Some(j) = rate
+            .limits_hit
+            .iter()
+            .find(|h| h.kind != robot::LimitKind::Velocity)
+        {
             reason = stop(
                 StopKind::JointLimit,
-                format!("joint {j} reached its limit at iteration {it}"),
+                format!(
+                    "joint {} reached its {:?} limit at iteration {it}",
+                    j.joint, j.kind
+                ),
             );
             last_frame = Some(frame);
             break;
         }
-        q += &rate.qdot * dt;
+        for (qi, di) in q.iter_mut().zip(rate.qdot.iter()) {
+            *qi += di * dt;
+        }
         last_frame = Some(frame);
     }
     if !opts.skip_frames {
@@ -579,7 +662,7 @@ pub fn simulate(
         target_outline,
         target_centre: [scene.target_centre.x, scene.target_centre.y, scene.target_centre.z],
         taught_position: p3(&cam_taught.translation.vector),
-        taught_joints: q_taught.iter().copied().collect(),
+        taught_joints: q_taught,
     })
 }
 

@@ -4,10 +4,7 @@
 //! names the file and the dotted key. Lengths are metres, angles degrees, image quantities pixels.
 
 use super::SimError;
-// PLACEHOLDER until the control law's config lands.
-type ControlConfig = toml::Table;
-trait V { fn validate(&self) -> Result<(), String>; }
-impl V for toml::Table { fn validate(&self) -> Result<(), String> { Ok(()) } }
+use crate::control::ControlConfig;
 use crate::vision::Params;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
@@ -27,7 +24,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
 ];
 
 /// The built-in robot models a scenario can name as `urdf = "builtin:NAME"`.
-pub const BUILTIN_ROBOTS: &[(&str, &str)] = &[];
+pub const BUILTIN_ROBOTS: &[(&str, &str)] = &[(
+    "motoman_upj",
+    include_str!("../../robots/motoman_upj.urdf"),
+)];
 
 /// A whole scenario.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -125,6 +125,9 @@ pub struct RobotSpec {
     /// Tip link: the camera's optical frame (z forward, x right, y down).
     #[serde(default = "default_tip")]
     pub tip: String,
+    /// Start of the inverse kinematics (degrees / m); default the middle of the joint ranges.
+    #[serde(default)]
+    pub ik_seed_deg: Option<Vec<f64>>,
 }
 
 fn default_root() -> String {
@@ -732,9 +735,17 @@ impl Scenario {
                 "must be at least 3",
             ));
         }
-        self.control.validate().map_err(|e| SimError::Parse {
-            file: file.to_string(),
-            message: format!("control: {e}"),
+        self.control.validate().map_err(|e| match e {
+            crate::control::ControlError::Config { key, value, reason } => SimError::Invalid {
+                file: file.to_string(),
+                key: format!("control.{key}"),
+                value: value.to_string(),
+                why: reason.to_string(),
+            },
+            other => SimError::Parse {
+                file: file.to_string(),
+                message: format!("control: {other}"),
+            },
         })?;
         Ok(())
     }

@@ -1,0 +1,153 @@
+//! The closed-loop simulator end to end: every built-in scenario converges through the real
+//! front end, bad scenario files give one clear error, a lost target stops the loop safely.
+
+use ibvs::sim::output::write_run;
+use ibvs::sim::run::{RunResult, StopKind};
+use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
+use ibvs::vision::ReferenceExtractor;
+use std::path::Path;
+
+fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResult {
+    let mut ex = ReferenceExtractor { params: sc.vision };
+    simulate(sc, source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
+        .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+}
+
+/// Thesis ch. 5 acceptance: every built-in scenario converges within 5 mm and 1 degree of the
+/// taught pose, visiting stages 2, 3, 4 in order, and writes every output.
+#[test]
+fn every_builtin_scenario_converges_with_stages_in_order() {
+    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+    // Two workers: the machine running the suite has two cores.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(name) = names.get(i) else { break };
+                    let (sc, source) = Scenario::load(name).expect("built-in scenario parses");
+                    let r = run_scenario(&sc, &source);
+                    results.lock().unwrap().push((name.to_string(), r));
+                }
+            });
+        }
+    });
+    let results = results.into_inner().unwrap();
+    assert_eq!(results.len(), names.len());
+    let tmp = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    for (name, r) in &results {
+        let order: Vec<u8> = r.stages.iter().map(|s| s.stage).collect();
+        let pe = r.final_pose_error;
+        println!(
+            "{name}: {:?} after {} iterations, stages {order:?}, pose error {:.3} mm {:.4} deg",
+            r.reason.kind,
+            r.iterations,
+            pe.translation_m * 1e3,
+            pe.rotation_deg
+        );
+        if !r.converged || order != vec![2, 3, 4] || pe.translation_m > 5e-3 || pe.rotation_deg > 1.0
+        {
+            failures.push(format!("{name}: {} (stages {order:?})", r.reason.detail));
+        }
+        let out = tmp.path().join(name);
+        write_run(r, &out, false).unwrap();
+        for f in [
+            "summary.json",
+            "log.csv",
+            "frames/taught.png",
+            "frames/initial.png",
+            "frames/final.png",
+            "plots/errors.png",
+            "plots/velocity.png",
+            "plots/centroid.png",
+            "plots/camera_path.png",
+        ] {
+            assert!(out.join(f).is_file(), "{name}: {f} missing");
+        }
+        let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+        assert_eq!(log.lines().count() as u32, r.iterations + 1, "{name}: one row per iteration");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["converged"], serde_json::Value::Bool(r.converged));
+        assert!(summary["final_pose_error"]["translation_m"].is_number());
+    }
+    assert!(failures.is_empty(), "not converged: {failures:#?}");
+}
+
+fn task1_with(edit: impl FnOnce(&str) -> String) -> String {
+    let text = BUILTIN.iter().find(|(n, _)| *n == "task1").unwrap().1;
+    edit(text)
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn unknown_key_is_an_error_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = task1_with(|t| t.replace("[sim]\n", "[sim]\nstep_size = 0.1\n"));
+    let p = write(dir.path(), "bad.toml", &text);
+    let e = Scenario::from_file(&p).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SimError::Parse { .. }), "{msg}");
+    assert!(msg.contains("bad.toml") && msg.contains("step_size"), "{msg}");
+}
+
+#[test]
+fn out_of_range_values_are_errors_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to, key) in [
+        ("dt = 0.04", "dt = -0.04", "sim.dt"),
+        ("focal = 1081.0", "focal = 0.0", "camera.focal"),
+        ("width = 0.06", "width = -0.06", "target.shape.width"),
+        ("[control]\n", "[control]\nc1 = -5.0\n", "control.c1"),
+    ] {
+        let text = task1_with(|t| t.replacen(from, to, 1));
+        assert_ne!(text, task1_with(|t| t.to_string()), "{from} not in task1");
+        let p = write(dir.path(), "range.toml", &text);
+        let e = Scenario::from_file(&p).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("range.toml") && msg.contains(key), "{key}: {msg}");
+    }
+}
+
+#[test]
+fn missing_file_is_an_error_naming_it() {
+    let e = Scenario::load("no/such/scenario.toml").unwrap_err();
+    assert!(e.to_string().contains("no/such/scenario.toml"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let text = task1_with(|t| t.replace("builtin:motoman_upj", "missing_robot.urdf"));
+    let p = write(dir.path(), "robot.toml", &text);
+    let (sc, source) = Scenario::from_file(&p).unwrap();
+    let mut ex = ReferenceExtractor { params: sc.vision };
+    let e = simulate(&sc, &source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
+        .err()
+        .expect("a missing URDF is an error");
+    assert!(e.to_string().contains("missing_robot.urdf"), "{e}");
+}
+
+/// A target that is out of the field of view stops the loop at once with the reason, and the
+/// outputs of the stopped run are still written.
+#[test]
+fn target_out_of_view_stops_safely_with_the_reason() {
+    let (mut sc, source) = Scenario::load("task1").unwrap();
+    // Look at the table 0.25 m beside the target.
+    let cam = sc.initial.camera.as_mut().unwrap();
+    cam.position[1] += 0.25;
+    let r = run_scenario(&sc, &source);
+    assert!(!r.converged);
+    assert_eq!(r.reason.kind, StopKind::ObjectLost, "{}", r.reason.detail);
+    assert!(r.reason.detail.contains("object lost"), "{}", r.reason.detail);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lost");
+    write_run(&r, &out, false).unwrap();
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("object_lost"), "{summary}");
+}
