@@ -4,12 +4,17 @@
 use ibvs::sim::output::write_run;
 use ibvs::sim::run::{RunResult, StopKind};
 use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
-use ibvs::vision::ReferenceExtractor;
+use ibvs::backend::{self, BackendKind};
 use std::path::Path;
 
+/// The CPU front end (`--backend cpu`), bit-exact with the reference.
+fn extractor(sc: &Scenario) -> Box<dyn ibvs::vision::FeatureExtractor> {
+    backend::open(BackendKind::Cpu, sc.vision).unwrap().extractor
+}
+
 fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResult {
-    let mut ex = ReferenceExtractor { params: sc.vision };
-    simulate(sc, source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
+    let mut ex = extractor(sc);
+    simulate(sc, source, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
         .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
 }
 
@@ -126,8 +131,8 @@ fn missing_file_is_an_error_naming_it() {
     let text = task1_with(|t| t.replace("builtin:motoman_upj", "missing_robot.urdf"));
     let p = write(dir.path(), "robot.toml", &text);
     let (sc, source) = Scenario::from_file(&p).unwrap();
-    let mut ex = ReferenceExtractor { params: sc.vision };
-    let e = simulate(&sc, &source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
+    let mut ex = extractor(&sc);
+    let e = simulate(&sc, &source, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
         .err()
         .expect("a missing URDF is an error");
     assert!(e.to_string().contains("missing_robot.urdf"), "{e}");

@@ -418,10 +418,17 @@ pub fn simulate(
                 PoseFrame::Target => target_pose * p.isometry(),
                 PoseFrame::World => p.isometry(),
             };
+            // Seeded at the scenario's explicit seed if it has one (it picks the arm's
+            // branch), else at the taught configuration.
+            let start_seed = if sc.robot.ik_seed_deg.is_some() {
+                seed.clone()
+            } else {
+                q_taught.clone()
+            };
             robot::ik(
                 &chain,
                 &goal,
-                &q_taught,
+                &start_seed,
                 &robot::IkOptions::default(),
             )
             .map_err(|e| SimError::Unreachable {
