@@ -296,6 +296,16 @@ fn ik_seed(sc: &Scenario, chain: &robot::Chain, file: &str) -> Result<Vec<f64>, 
     }
 }
 
+/// The smallest distance of any joint to one of its position limits.
+fn limit_margin(chain: &robot::Chain, q: &[f64]) -> f64 {
+    chain
+        .limits()
+        .iter()
+        .zip(q)
+        .map(|(l, x)| (x - l.lower).min(l.upper - x))
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
@@ -418,28 +428,32 @@ pub fn simulate(
                 PoseFrame::Target => target_pose * p.isometry(),
                 PoseFrame::World => p.isometry(),
             };
-            // Seeded at the scenario's explicit seed if it has one (it picks the arm's
-            // branch), else at the taught configuration.
-            let start_seed = if sc.robot.ik_seed_deg.is_some() {
-                seed.clone()
-            } else {
-                q_taught.clone()
-            };
-            robot::ik(
-                &chain,
-                &goal,
-                &start_seed,
-                &robot::IkOptions::default(),
-            )
-            .map_err(|e| SimError::Unreachable {
-                file: file.clone(),
-                which: "initial",
-                message: e.to_string(),
-            })?
-            .q
-            .iter()
-            .copied()
-            .collect()
+            // Both the scenario's seed and the taught configuration start the IK; the solution
+            // farther from every joint limit wins (one exactly at a limit cannot move off it).
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            let mut last_err = None;
+            for start in [&seed, &q_taught] {
+                match robot::ik(&chain, &goal, start, &robot::IkOptions::default()) {
+                    Ok(sol) => {
+                        let q: Vec<f64> = sol.q.iter().copied().collect();
+                        let m = limit_margin(&chain, &q);
+                        if best.as_ref().is_none_or(|(bm, _)| m > *bm) {
+                            best = Some((m, q));
+                        }
+                    }
+                    Err(e) => last_err = Some(e),
+                }
+            }
+            match best {
+                Some((_, q)) => q,
+                None => {
+                    return Err(SimError::Unreachable {
+                        file: file.clone(),
+                        which: "initial",
+                        message: last_err.map_or_else(String::new, |e| e.to_string()),
+                    });
+                }
+            }
         }
         (None, None) => unreachable!("validated: one of joints_deg and camera"),
     };
