@@ -1,21 +1,29 @@
 //! The closed-loop simulator end to end: every built-in scenario converges through the real
 //! front end, bad scenario files give one clear error, a lost target stops the loop safely.
 
+use ibvs::backend::{self, BackendKind};
 use ibvs::sim::output::write_run;
 use ibvs::sim::run::{RunResult, StopKind};
 use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
-use ibvs::backend::{self, BackendKind};
 use std::path::Path;
 
 /// The CPU front end (`--backend cpu`), bit-exact with the reference.
 fn extractor(sc: &Scenario) -> Box<dyn ibvs::vision::FeatureExtractor> {
-    backend::open(BackendKind::Cpu, sc.vision).unwrap().extractor
+    backend::open(BackendKind::Cpu, sc.vision)
+        .unwrap()
+        .extractor
 }
 
 fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResult {
     let mut ex = extractor(sc);
-    simulate(sc, source, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
-        .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+    simulate(
+        sc,
+        source,
+        ex.as_mut(),
+        &RunOptions::default(),
+        &mut |_, _, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
 }
 
 /// Thesis ch. 5 acceptance: every built-in scenario converges within 5 mm and 1 degree of the
@@ -53,7 +61,10 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
             pe.translation_m * 1e3,
             pe.rotation_deg
         );
-        if !r.converged || order != vec![2, 3, 4] || pe.translation_m > 5e-3 || pe.rotation_deg > 1.0
+        if !r.converged
+            || order != vec![2, 3, 4]
+            || pe.translation_m > 5e-3
+            || pe.rotation_deg > 1.0
         {
             failures.push(format!("{name}: {} (stages {order:?})", r.reason.detail));
         }
@@ -73,7 +84,11 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
             assert!(out.join(f).is_file(), "{name}: {f} missing");
         }
         let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
-        assert_eq!(log.lines().count() as u32, r.iterations + 1, "{name}: one row per iteration");
+        assert_eq!(
+            log.lines().count() as u32,
+            r.iterations + 1,
+            "{name}: one row per iteration"
+        );
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
@@ -102,14 +117,17 @@ fn unknown_key_is_an_error_naming_file_and_key() {
     let e = Scenario::from_file(&p).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, SimError::Parse { .. }), "{msg}");
-    assert!(msg.contains("bad.toml") && msg.contains("step_size"), "{msg}");
+    assert!(
+        msg.contains("bad.toml") && msg.contains("step_size"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn out_of_range_values_are_errors_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     for (from, to, key) in [
-        ("dt = 0.04", "dt = -0.04", "sim.dt"),
+        ("dt = 0.1", "dt = -0.1", "sim.dt"),
         ("focal = 1081.0", "focal = 0.0", "camera.focal"),
         ("width = 0.06", "width = -0.06", "target.shape.width"),
         ("[control]\n", "[control]\nc1 = -5.0\n", "control.c1"),
@@ -119,7 +137,10 @@ fn out_of_range_values_are_errors_naming_the_key() {
         let p = write(dir.path(), "range.toml", &text);
         let e = Scenario::from_file(&p).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("range.toml") && msg.contains(key), "{key}: {msg}");
+        assert!(
+            msg.contains("range.toml") && msg.contains(key),
+            "{key}: {msg}"
+        );
     }
 }
 
@@ -132,9 +153,15 @@ fn missing_file_is_an_error_naming_it() {
     let p = write(dir.path(), "robot.toml", &text);
     let (sc, source) = Scenario::from_file(&p).unwrap();
     let mut ex = extractor(&sc);
-    let e = simulate(&sc, &source, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
-        .err()
-        .expect("a missing URDF is an error");
+    let e = simulate(
+        &sc,
+        &source,
+        ex.as_mut(),
+        &RunOptions::default(),
+        &mut |_, _, _| {},
+    )
+    .err()
+    .expect("a missing URDF is an error");
     assert!(e.to_string().contains("missing_robot.urdf"), "{e}");
 }
 
@@ -149,7 +176,11 @@ fn target_out_of_view_stops_safely_with_the_reason() {
     let r = run_scenario(&sc, &source);
     assert!(!r.converged);
     assert_eq!(r.reason.kind, StopKind::ObjectLost, "{}", r.reason.detail);
-    assert!(r.reason.detail.contains("object lost"), "{}", r.reason.detail);
+    assert!(
+        r.reason.detail.contains("object lost"),
+        "{}",
+        r.reason.detail
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("lost");
     write_run(&r, &out, false).unwrap();

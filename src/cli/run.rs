@@ -70,7 +70,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!(
         "{}: {} after {} iterations ({:.2} s simulated); stages {}; final pose error {:.2} mm, {:.3} deg",
         result.scenario,
-        if result.converged { "converged" } else { "stopped" },
+        if result.converged {
+            "converged"
+        } else {
+            "stopped"
+        },
         result.iterations,
         result.sim_time,
         result
@@ -84,7 +88,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     println!("outputs written to {}", out.display());
     if !result.converged {
-        anyhow::bail!("{} did not converge: {}", result.scenario, result.reason.detail);
+        anyhow::bail!(
+            "{} did not converge: {}",
+            result.scenario,
+            result.reason.detail
+        );
     }
     Ok(())
 }

@@ -28,16 +28,13 @@ enum Command {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Show { name } => {
-            let (_, text) = BUILTIN
-                .iter()
-                .find(|(n, _)| *n == name)
-                .with_context(|| {
-                    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-                    format!(
-                        "no built-in scenario named `{name}` (built-in: {})",
-                        names.join(", ")
-                    )
-                })?;
+            let (_, text) = BUILTIN.iter().find(|(n, _)| *n == name).with_context(|| {
+                let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+                format!(
+                    "no built-in scenario named `{name}` (built-in: {})",
+                    names.join(", ")
+                )
+            })?;
             print!("{text}");
             Ok(())
         }

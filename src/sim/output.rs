@@ -157,8 +157,18 @@ fn write_csv(log: &[LogRow], path: &Path) -> Result<(), SimError> {
             r.stage.to_string(),
         ];
         let deg = |i: usize, x: f64| if i == 3 { x.to_degrees() } else { x };
-        cells.extend(r.features.iter().enumerate().map(|(i, x)| format!("{}", deg(i, *x))));
-        cells.extend(r.errors.iter().enumerate().map(|(i, x)| format!("{}", deg(i, *x))));
+        cells.extend(
+            r.features
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{}", deg(i, *x))),
+        );
+        cells.extend(
+            r.errors
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{}", deg(i, *x))),
+        );
         cells.push(format!("{}", r.law_error_norm));
         cells.extend(r.twist.iter().map(|x| format!("{x}")));
         cells.extend(r.joints.iter().map(|x| format!("{x}")));
@@ -174,7 +184,10 @@ fn write_csv(log: &[LogRow], path: &Path) -> Result<(), SimError> {
     w.flush().map_err(|e| io_err(path, e))
 }
 
-fn plot_err<E: std::error::Error + Send + Sync>(path: &Path, e: DrawingAreaErrorKind<E>) -> SimError {
+fn plot_err<E: std::error::Error + Send + Sync>(
+    path: &Path,
+    e: DrawingAreaErrorKind<E>,
+) -> SimError {
     io_err(path, format!("plot: {e}"))
 }
 
@@ -200,7 +213,12 @@ fn time_panel(
 ) -> Result<(), String> {
     let t: Vec<f64> = result.log.iter().map(|r| r.time).collect();
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
-    let (lo, hi) = range_of(series.iter().flat_map(|(v, _)| v.iter().copied()).chain([0.0]));
+    let (lo, hi) = range_of(
+        series
+            .iter()
+            .flat_map(|(v, _)| v.iter().copied())
+            .chain([0.0]),
+    );
     let mut chart = ChartBuilder::on(area)
         .margin(6)
         .build_cartesian_2d(0f64..t1, lo..hi)
@@ -244,7 +262,13 @@ fn time_panel(
             .map_err(|e| e.to_string())?;
     }
     area.draw(&Rectangle::new(
-        [(0, 0), (area.dim_in_pixel().0 as i32 - 1, area.dim_in_pixel().1 as i32 - 1)],
+        [
+            (0, 0),
+            (
+                area.dim_in_pixel().0 as i32 - 1,
+                area.dim_in_pixel().1 as i32 - 1,
+            ),
+        ],
         BLACK,
     ))
     .map_err(|e| e.to_string())?;
@@ -296,13 +320,22 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
         .build_cartesian_2d(-0.5..w - 0.5, -(h - 0.5)..0.5)
         .map_err(|e| plot_err(path, e))?;
     let (u0, v0) = result.principal;
-    let frame = [(-0.5, 0.5), (w - 0.5, 0.5), (w - 0.5, -(h - 0.5)), (-0.5, -(h - 0.5)), (-0.5, 0.5)];
+    let frame = [
+        (-0.5, 0.5),
+        (w - 0.5, 0.5),
+        (w - 0.5, -(h - 0.5)),
+        (-0.5, -(h - 0.5)),
+        (-0.5, 0.5),
+    ];
     chart
         .draw_series(std::iter::once(PathElement::new(frame.to_vec(), BLACK)))
         .map_err(|e| plot_err(path, e))?;
     for (a, b) in [((u0, 0.5), (u0, -(h - 0.5))), ((-0.5, -v0), (w - 0.5, -v0))] {
         chart
-            .draw_series(std::iter::once(PathElement::new(vec![a, b], RGBColor(200, 200, 200))))
+            .draw_series(std::iter::once(PathElement::new(
+                vec![a, b],
+                RGBColor(200, 200, 200),
+            )))
             .map_err(|e| plot_err(path, e))?;
     }
     for stage in 2..=4u8 {
@@ -313,7 +346,10 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
             .map(|r| (r.features[0] + u0, -(r.features[1] + v0)))
             .collect();
         chart
-            .draw_series(LineSeries::new(pts, FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2)))
+            .draw_series(LineSeries::new(
+                pts,
+                FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2),
+            ))
             .map_err(|e| plot_err(path, e))?;
     }
     if let Some(r) = result.log.first() {
@@ -327,7 +363,11 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
     }
     let d = result.desired;
     chart
-        .draw_series(std::iter::once(Cross::new((d[0] + u0, -(d[1] + v0)), 8, BLACK.stroke_width(2))))
+        .draw_series(std::iter::once(Cross::new(
+            (d[0] + u0, -(d[1] + v0)),
+            8,
+            BLACK.stroke_width(2),
+        )))
         .map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -361,7 +401,10 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
         let (dim_w, dim_h) = half.dim_in_pixel();
         let scale = ((xh - xl) / f64::from(dim_w)).max((yh - yl) / f64::from(dim_h));
         let (xm, ym) = ((xl + xh) / 2.0, (yl + yh) / 2.0);
-        let (hw, hh) = (scale * f64::from(dim_w) / 2.0, scale * f64::from(dim_h) / 2.0);
+        let (hw, hh) = (
+            scale * f64::from(dim_w) / 2.0,
+            scale * f64::from(dim_h) / 2.0,
+        );
         let mut chart = ChartBuilder::on(half)
             .margin(10)
             .build_cartesian_2d(xm - hw..xm + hw, ym - hh..ym + hh)
@@ -371,14 +414,24 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
             outline.push(f);
         }
         chart
-            .draw_series(std::iter::once(PathElement::new(outline, RGBColor(120, 120, 120).stroke_width(2))))
+            .draw_series(std::iter::once(PathElement::new(
+                outline,
+                RGBColor(120, 120, 120).stroke_width(2),
+            )))
             .map_err(|e| plot_err(path, e))?;
         if k == 1 {
             let len = 0.1;
-            for (a, col) in [([len, 0.0, 0.0], FEATURE_COLOURS[0]), ([0.0, len, 0.0], FEATURE_COLOURS[1]), ([0.0, 0.0, len], FEATURE_COLOURS[2])] {
+            for (a, col) in [
+                ([len, 0.0, 0.0], FEATURE_COLOURS[0]),
+                ([0.0, len, 0.0], FEATURE_COLOURS[1]),
+                ([0.0, 0.0, len], FEATURE_COLOURS[2]),
+            ] {
                 let end = [c[0] + a[0], c[1] + a[1], c[2] + a[2]];
                 chart
-                    .draw_series(std::iter::once(PathElement::new(vec![proj(c), proj(end)], col.stroke_width(2))))
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![proj(c), proj(end)],
+                        col.stroke_width(2),
+                    )))
                     .map_err(|e| plot_err(path, e))?;
             }
         }
@@ -390,16 +443,27 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
                 .map(|r| proj(r.camera_position))
                 .collect();
             chart
-                .draw_series(LineSeries::new(pts, FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    pts,
+                    FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2),
+                ))
                 .map_err(|e| plot_err(path, e))?;
         }
         if let Some(r) = result.log.first() {
             chart
-                .draw_series(std::iter::once(Circle::new(proj(r.camera_position), 6, BLACK.stroke_width(2))))
+                .draw_series(std::iter::once(Circle::new(
+                    proj(r.camera_position),
+                    6,
+                    BLACK.stroke_width(2),
+                )))
                 .map_err(|e| plot_err(path, e))?;
         }
         chart
-            .draw_series(std::iter::once(Cross::new(proj(result.taught_position), 8, BLACK.stroke_width(2))))
+            .draw_series(std::iter::once(Cross::new(
+                proj(result.taught_position),
+                8,
+                BLACK.stroke_width(2),
+            )))
             .map_err(|e| plot_err(path, e))?;
         half.draw(&Rectangle::new(
             [(0, 0), (dim_w as i32 - 1, dim_h as i32 - 1)],

@@ -131,7 +131,10 @@ fn gain_field(ill: &Illumination, w: u32, h: u32) -> Vec<f32> {
                     direction_deg,
                 } => {
                     // Position along the direction, normalised to [0, 1] over the image.
-                    let (c, s) = (direction_deg.to_radians().cos(), direction_deg.to_radians().sin());
+                    let (c, s) = (
+                        direction_deg.to_radians().cos(),
+                        direction_deg.to_radians().sin(),
+                    );
                     let proj = |a: f64, b: f64| a * c + b * s;
                     let corners = [
                         proj(0.0, 0.0),
@@ -141,7 +144,11 @@ fn gain_field(ill: &Illumination, w: u32, h: u32) -> Vec<f32> {
                     ];
                     let lo = corners.iter().copied().fold(f64::MAX, f64::min);
                     let hi = corners.iter().copied().fold(f64::MIN, f64::max);
-                    let t = if hi > lo { (proj(uf, vf) - lo) / (hi - lo) } else { 0.0 };
+                    let t = if hi > lo {
+                        (proj(uf, vf) - lo) / (hi - lo)
+                    } else {
+                        0.0
+                    };
                     from + (to - from) * t
                 }
                 Illumination::Spot {
@@ -296,8 +303,14 @@ pub fn render(scene: &Scene, camera: &Isometry3<f64>, index: u64) -> Frame {
             let cu = rng.r#gen::<f64>() * f64::from(w);
             let cv = rng.r#gen::<f64>() * f64::from(h);
             let r = 0.5 + rng.r#gen::<f64>() * (sp.max_radius - 0.5);
-            let (u0, u1) = ((cu - r - 1.0).max(0.0) as u32, ((cu + r + 1.0) as u32).min(w - 1));
-            let (v0, v1) = ((cv - r - 1.0).max(0.0) as u32, ((cv + r + 1.0) as u32).min(h - 1));
+            let (u0, u1) = (
+                (cu - r - 1.0).max(0.0) as u32,
+                ((cu + r + 1.0) as u32).min(w - 1),
+            );
+            let (v0, v1) = (
+                (cv - r - 1.0).max(0.0) as u32,
+                ((cv + r + 1.0) as u32).min(h - 1),
+            );
             for v in v0..=v1 {
                 for u in u0..=u1 {
                     let d = ((f64::from(u) - cu).powi(2) + (f64::from(v) - cv).powi(2)).sqrt();
@@ -373,7 +386,10 @@ mod tests {
             for u in 0..8 {
                 let inside = (2..=5).contains(&u) && (1..=3).contains(&v);
                 let c = cov[v * 8 + u];
-                assert!((c - if inside { 1.0 } else { 0.0 }).abs() < 1e-6, "({u},{v}) {c}");
+                assert!(
+                    (c - if inside { 1.0 } else { 0.0 }).abs() < 1e-6,
+                    "({u},{v}) {c}"
+                );
             }
         }
     }

@@ -8,9 +8,9 @@
 //!
 //! [`simulate`] returns everything in memory; [`super::output`] writes it.
 
+use super::SimError;
 use super::render::{Frame, Scene, render};
 use super::scenario::{PoseFrame, Scenario, Source};
-use super::SimError;
 use crate::control::{CameraModel, Method, Observation, ServoLaw, make_law};
 use crate::features::ThesisFeatures;
 use crate::robot;
@@ -209,9 +209,10 @@ impl RunResult {
             initial_features: self.initial.map(deg),
             final_features: self.final_features.map(deg),
             final_feature_errors: self.log.last().map(|r| deg(r.errors)),
-            final_law: self.final_law.as_ref().map(|(s, d, e)| {
-                serde_json::json!({ "features": s, "desired": d, "errors": e })
-            }),
+            final_law: self
+                .final_law
+                .as_ref()
+                .map(|(s, d, e)| serde_json::json!({ "features": s, "desired": d, "errors": e })),
             final_pose_error: self.final_pose_error,
             final_depth_estimate_m: self.final_depth.0,
             final_depth_true_m: self.final_depth.1,
@@ -268,7 +269,13 @@ fn ik_seed(sc: &Scenario, chain: &robot::Chain, file: &str) -> Result<Vec<f64>, 
             let q: Vec<f64> = s
                 .iter()
                 .zip(chain.joints())
-                .map(|(x, j)| if j.kind.is_rotational() { x.to_radians() } else { *x })
+                .map(|(x, j)| {
+                    if j.kind.is_rotational() {
+                        x.to_radians()
+                    } else {
+                        *x
+                    }
+                })
                 .collect();
             chain.check_joints(&q).map_err(|e| SimError::Invalid {
                 file: file.to_string(),
@@ -376,10 +383,10 @@ pub fn simulate(
     let q_taught: Vec<f64> = q_taught.iter().copied().collect();
     let cam_taught = fk(&chain, &q_taught, &file)?;
     let taught_frame = render(&scene, &cam_taught, 0);
-    let taught_seen = look(extractor, &taught_frame, want_mask)
-        .map_err(|e| SimError::Teach(e.to_string()))?;
-    let taught_depth = robot::optical_axis_depth(&cam_taught)
-        .map_err(|e| SimError::Teach(e.to_string()))?;
+    let taught_seen =
+        look(extractor, &taught_frame, want_mask).map_err(|e| SimError::Teach(e.to_string()))?;
+    let taught_depth =
+        robot::optical_axis_depth(&cam_taught).map_err(|e| SimError::Teach(e.to_string()))?;
     let desired = thesis_features(&taught_seen.moments, &model).ok_or_else(|| {
         SimError::Teach("the thesis features are undefined in the taught image".into())
     })?;
@@ -489,7 +496,10 @@ pub fn simulate(
         let seen = match look(extractor, &frame, want_mask) {
             Ok(s) => s,
             Err(e) => {
-                reason = stop(StopKind::ObjectLost, format!("object lost at iteration {it}: {e}"));
+                reason = stop(
+                    StopKind::ObjectLost,
+                    format!("object lost at iteration {it}: {e}"),
+                );
                 last_frame = Some(frame);
                 break;
             }
@@ -509,7 +519,10 @@ pub fn simulate(
         let depth = match robot::optical_axis_depth(&cam) {
             Ok(z) if z.is_finite() && z > 0.0 => z,
             Ok(z) => {
-                reason = stop(StopKind::NonFinite, format!("depth estimate {z} at iteration {it}"));
+                reason = stop(
+                    StopKind::NonFinite,
+                    format!("depth estimate {z} at iteration {it}"),
+                );
                 last_frame = Some(frame);
                 break;
             }
@@ -573,7 +586,11 @@ pub fn simulate(
             camera_position: p3(&cam.translation.vector),
             pose_error: (pe.translation_m, pe.rotation_deg),
         });
-        final_law = Some((step.features.clone(), step.desired.clone(), step.errors.clone()));
+        final_law = Some((
+            step.features.clone(),
+            step.desired.clone(),
+            step.errors.clone(),
+        ));
         iterations = it + 1;
         match stages.last_mut() {
             Some(s) if s.stage == step.stage => s.last = it,
@@ -629,7 +646,10 @@ pub fn simulate(
             break;
         }
         if !rate.qdot.iter().all(|x| x.is_finite()) {
-            reason = stop(StopKind::NonFinite, format!("non-finite joint rates at iteration {it}"));
+            reason = stop(
+                StopKind::NonFinite,
+                format!("non-finite joint rates at iteration {it}"),
+            );
             last_frame = Some(frame);
             break 'outer;
         }
@@ -681,7 +701,11 @@ pub fn simulate(
         image_size: (sc.camera.width, sc.camera.height),
         principal: (model.u0, model.v0),
         target_outline,
-        target_centre: [scene.target_centre.x, scene.target_centre.y, scene.target_centre.z],
+        target_centre: [
+            scene.target_centre.x,
+            scene.target_centre.y,
+            scene.target_centre.z,
+        ],
         taught_position: p3(&cam_taught.translation.vector),
         taught_joints: q_taught,
     })

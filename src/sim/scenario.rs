@@ -16,7 +16,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("task2", include_str!("../../scenarios/task2.toml")),
     ("task3", include_str!("../../scenarios/task3.toml")),
     ("task4", include_str!("../../scenarios/task4.toml")),
-    ("robustness", include_str!("../../scenarios/robustness.toml")),
+    (
+        "robustness",
+        include_str!("../../scenarios/robustness.toml"),
+    ),
     ("dark", include_str!("../../scenarios/dark.toml")),
     ("speckles", include_str!("../../scenarios/speckles.toml")),
     ("uneven", include_str!("../../scenarios/uneven.toml")),
@@ -24,10 +27,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
 ];
 
 /// The built-in robot models a scenario can name as `urdf = "builtin:NAME"`.
-pub const BUILTIN_ROBOTS: &[(&str, &str)] = &[(
-    "motoman_upj",
-    include_str!("../../robots/motoman_upj.urdf"),
-)];
+pub const BUILTIN_ROBOTS: &[(&str, &str)] =
+    &[("motoman_upj", include_str!("../../robots/motoman_upj.urdf"))];
 
 /// A whole scenario.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -472,7 +473,11 @@ impl Scenario {
 
         let c = &self.camera;
         if !(16..=8192).contains(&c.width) {
-            return Err(bad("camera.width", c.width.to_string(), "must be in 16..=8192"));
+            return Err(bad(
+                "camera.width",
+                c.width.to_string(),
+                "must be in 16..=8192",
+            ));
         }
         if !(16..=8192).contains(&c.height) {
             return Err(bad(
@@ -574,8 +579,7 @@ impl Scenario {
                     finite(&format!("target.shape.vertices[{i}][0]"), v[0])?;
                     finite(&format!("target.shape.vertices[{i}][1]"), v[1])?;
                 }
-                if super::target::signed_area(&super::target::outline(&self.target.shape))
-                    .abs()
+                if super::target::signed_area(&super::target::outline(&self.target.shape)).abs()
                     < 1e-12
                 {
                     return Err(bad(
