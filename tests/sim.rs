@@ -160,8 +160,7 @@ fn missing_file_is_an_error_naming_it() {
         &RunOptions::default(),
         &mut |_, _, _| {},
     )
-    .err()
-    .expect("a missing URDF is an error");
+    .expect_err("a missing URDF is an error");
     assert!(e.to_string().contains("missing_robot.urdf"), "{e}");
 }
 

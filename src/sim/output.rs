@@ -53,7 +53,8 @@ pub fn write_run(result: &RunResult, out: &Path, overwrite: bool) -> Result<Path
         let is_empty = std::fs::read_dir(out)
             .map(|mut d| d.next().is_none())
             .unwrap_or(false);
-        if !is_empty && !(overwrite && out.join("summary.json").is_file()) {
+        let previous_run = overwrite && out.join("summary.json").is_file();
+        if !is_empty && !previous_run {
             return Err(io_err(
                 out,
                 "already exists and is not empty (pass --overwrite to replace a previous run)",

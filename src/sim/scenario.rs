@@ -700,14 +700,14 @@ impl Scenario {
                 ));
             }
         }
-        if !(self.vision.radius <= 64) {
+        if self.vision.radius > 64 {
             return Err(bad(
                 "vision.radius",
                 self.vision.radius.to_string(),
                 "must be at most 64",
             ));
         }
-        if !(self.vision.speckle_radius <= 16) {
+        if self.vision.speckle_radius > 16 {
             return Err(bad(
                 "vision.speckle_radius",
                 self.vision.speckle_radius.to_string(),
