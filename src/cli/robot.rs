@@ -77,8 +77,8 @@ struct InfoArgs {
     /// URDF file.
     #[arg(long)]
     urdf: PathBuf,
-    /// Root link (default: the URDF's root link).
-    #[arg(long)]
+    /// Root link of the chain listed with --tip (default: the URDF's root link).
+    #[arg(long, requires = "tip")]
     root: Option<String>,
     /// List only the chain from the root to this link (default: every joint of the file).
     #[arg(long)]
@@ -87,12 +87,13 @@ struct InfoArgs {
 
 /// Runs `ibvs robot`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let value = match args.command {
+    // Each subcommand builds its whole answer before anything is printed.
+    let text = match args.command {
         Command::Fk(a) => fk(a)?,
         Command::Ik(a) => inverse(a)?,
         Command::Info(a) => info(a)?,
     };
-    println!("{}", serde_json::to_string_pretty(&value)?);
+    println!("{text}");
     Ok(())
 }
 
@@ -147,12 +148,13 @@ struct FkOutput {
     jacobian: Vec<Vec<f64>>,
 }
 
-fn fk(args: FkArgs) -> anyhow::Result<serde_json::Value> {
+fn fk(args: FkArgs) -> anyhow::Result<String> {
     let chain = load(&args.chain)?;
     let mut q = parse_list("--joints", &args.joints)?;
     chain.check_joints(&q)?;
     joints_to_si(&chain, &mut q, args.degrees);
-    let (pose, jac, _) = chain.fk_with_jacobians(&q)?;
+    let kin = chain.fk_with_jacobians(&q)?;
+    let (pose, jac) = (kin.pose, kin.jacobian);
     let r = pose.rotation.to_rotation_matrix();
     let t = pose.translation.vector;
     let out = FkOutput {
@@ -162,7 +164,7 @@ fn fk(args: FkArgs) -> anyhow::Result<serde_json::Value> {
             .map(|i| (0..jac.ncols()).map(|j| jac[(i, j)]).collect())
             .collect(),
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
 
 #[derive(Serialize)]
@@ -173,7 +175,7 @@ struct IkOutput {
     rotation_residual: f64,
 }
 
-fn inverse(args: IkArgs) -> anyhow::Result<serde_json::Value> {
+fn inverse(args: IkArgs) -> anyhow::Result<String> {
     let chain = load(&args.chain)?;
     let p = parse_fixed::<3>("--position", &args.position)?;
     let mut rpy = parse_fixed::<3>("--rpy", &args.rpy)?;
@@ -209,7 +211,7 @@ fn inverse(args: IkArgs) -> anyhow::Result<serde_json::Value> {
         position_residual: solution.position_residual,
         rotation_residual: solution.rotation_residual,
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
 
 #[derive(Serialize)]
@@ -272,7 +274,7 @@ struct InfoOutput {
     joints: Vec<JointOutput>,
 }
 
-fn info(args: InfoArgs) -> anyhow::Result<serde_json::Value> {
+fn info(args: InfoArgs) -> anyhow::Result<String> {
     let tree = UrdfTree::from_file(&args.urdf)?;
     let root = args.root.clone().unwrap_or_else(|| tree.root().to_string());
     let leaves = tree.leaves().iter().map(|s| s.to_string()).collect();
@@ -309,5 +311,5 @@ fn info(args: InfoArgs) -> anyhow::Result<serde_json::Value> {
                 .collect(),
         },
     };
-    Ok(serde_json::to_value(out)?)
+    Ok(serde_json::to_string_pretty(&out)?)
 }
