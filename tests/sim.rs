@@ -186,3 +186,54 @@ fn target_out_of_view_stops_safely_with_the_reason() {
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("object_lost"), "{summary}");
 }
+
+fn ibvs(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ibvs"))
+        .args(args)
+        .output()
+        .expect("the ibvs binary runs")
+}
+
+#[test]
+fn cli_lists_shows_and_runs_scenarios() {
+    let list = ibvs(&["scenarios"]);
+    assert!(list.status.success());
+    let text = String::from_utf8_lossy(&list.stdout);
+    for (name, _) in BUILTIN {
+        assert!(text.contains(name), "{name} not listed: {text}");
+    }
+    let show = ibvs(&["scenario", "show", "task3"]);
+    assert!(show.status.success());
+    let file =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/task3.toml"));
+    assert_eq!(String::from_utf8_lossy(&show.stdout), file.unwrap());
+
+    // A run cut short by the cap still writes its outputs, says where, and exits non-zero.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("short");
+    let o = out.to_str().unwrap();
+    let r = ibvs(&[
+        "run",
+        "task1",
+        "--out",
+        o,
+        "--backend",
+        "cpu",
+        "--max-iterations",
+        "3",
+    ]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stdout).contains("outputs written to"));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("iteration cap"));
+    assert!(out.join("summary.json").is_file());
+    // The folder now holds a run: a second run into it needs --overwrite.
+    let again = ibvs(&["run", "task1", "--out", o, "--max-iterations", "3"]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--overwrite"));
+
+    // An unknown scenario: one error naming it, no output folder.
+    let bad = dir.path().join("bad");
+    let e = ibvs(&["run", "no-such-scenario", "--out", bad.to_str().unwrap()]);
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("no-such-scenario"));
+    assert!(!bad.exists());
+}

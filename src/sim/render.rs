@@ -409,6 +409,22 @@ mod tests {
     }
 
     #[test]
+    fn frames_are_deterministic_for_a_seed() {
+        let (mut sc, _) = crate::sim::Scenario::builtin("speckles").unwrap().unwrap();
+        let tp = sc.target.pose.isometry();
+        let cam = tp * sc.taught.isometry();
+        let a = render(&Scene::from_scenario(&sc), &cam, 7);
+        let b = render(&Scene::from_scenario(&sc), &cam, 7);
+        assert_eq!(a.image, b.image);
+        // Another frame index or another seed draws other noise and speckles.
+        assert_ne!(a.image, render(&Scene::from_scenario(&sc), &cam, 8).image);
+        sc.sim.seed += 1;
+        assert_ne!(a.image, render(&Scene::from_scenario(&sc), &cam, 7).image);
+        // The true depth at the taught pose is the taught distance along the target's normal.
+        assert!((a.true_depth - sc.taught.position[2]).abs() < 1e-12);
+    }
+
+    #[test]
     fn near_plane_clip_cuts_at_the_plane() {
         let poly = vec![
             Point3::new(0.0, 0.0, -1.0),
