@@ -2,8 +2,8 @@
 //!
 //! [`write_run`] writes everything into a fresh temporary folder beside the destination and
 //! renames it into place at the end, so a failed write never leaves a half-written output.
-//! The plots use no text at all (plotters is built without fonts); their layout is fixed and
-//! documented in `docs/simulation.md`.
+//! The plots need no fonts (plotters is built without them): the only text, the panel labels, is
+//! drawn from a small built-in bitmap font; the layout is documented in `docs/simulation.md`.
 
 use super::SimError;
 use super::run::{LogRow, RunResult};
@@ -26,6 +26,9 @@ pub const FEATURE_COLOURS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(23, 190, 207),
 ];
+
+/// Panel labels of the six features (drawn with [`GLYPHS`]).
+const FEATURE_LABELS: [&str; 6] = ["xg", "yg", "a", "alpha", "sx", "sy"];
 
 /// Background tint of each stage (2, 3, 4) in the time plots.
 const STAGE_TINT: [RGBColor; 3] = [
@@ -276,6 +279,50 @@ fn time_panel(
     Ok(())
 }
 
+/// A 5x7 bitmap font for the few panel labels (plotters is built without fonts): each glyph is
+/// seven rows of five bits, most significant bit on the left.
+#[rustfmt::skip]
+const GLYPHS: &[(char, [u8; 7])] = &[
+    ('a', [0b00000, 0b00000, 0b01110, 0b00001, 0b01111, 0b10001, 0b01111]),
+    ('g', [0b00000, 0b01111, 0b10001, 0b10001, 0b01111, 0b00001, 0b01110]),
+    ('h', [0b10000, 0b10000, 0b10110, 0b11001, 0b10001, 0b10001, 0b10001]),
+    ('l', [0b01100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110]),
+    ('p', [0b00000, 0b00000, 0b11110, 0b10001, 0b11110, 0b10000, 0b10000]),
+    ('s', [0b00000, 0b00000, 0b01111, 0b10000, 0b01110, 0b00001, 0b11110]),
+    ('v', [0b00000, 0b00000, 0b10001, 0b10001, 0b10001, 0b01010, 0b00100]),
+    ('w', [0b00000, 0b00000, 0b10001, 0b10001, 0b10101, 0b10101, 0b01010]),
+    ('x', [0b00000, 0b00000, 0b10001, 0b01010, 0b00100, 0b01010, 0b10001]),
+    ('y', [0b00000, 0b00000, 0b10001, 0b10001, 0b01111, 0b00001, 0b01110]),
+];
+
+/// Draws `text` (letters of [`GLYPHS`] only) near the top-left corner of a panel, 3 px per dot.
+fn draw_label(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    text: &str,
+    colour: RGBColor,
+) -> Result<(), String> {
+    const DOT: i32 = 3;
+    let (mut x, y) = (12, 10);
+    for ch in text.chars() {
+        if let Some((_, rows)) = GLYPHS.iter().find(|(c, _)| *c == ch) {
+            for (r, bits) in rows.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (0b10000 >> col) != 0 {
+                        let (px, py) = (x + col * DOT, y + r as i32 * DOT);
+                        area.draw(&Rectangle::new(
+                            [(px, py), (px + DOT, py + DOT)],
+                            colour.filled(),
+                        ))
+                        .map_err(|e| e.to_string())?;
+                    }
+                }
+            }
+        }
+        x += 6 * DOT;
+    }
+    Ok(())
+}
+
 /// Feature errors against time, one panel per feature (`xg, yg, a, alpha, sx, sy` from the top),
 /// stages tinted, switches as black vertical lines (thesis Fig. 5-5).
 fn plot_errors(result: &RunResult, path: &Path) -> Result<(), SimError> {
@@ -285,6 +332,7 @@ fn plot_errors(result: &RunResult, path: &Path) -> Result<(), SimError> {
     for (i, panel) in panels.iter().enumerate() {
         let v: Vec<f64> = result.log.iter().map(|r| r.errors[i]).collect();
         time_panel(panel, result, &[(v, FEATURE_COLOURS[i])]).map_err(|e| io_err(path, e))?;
+        draw_label(panel, FEATURE_LABELS[i], FEATURE_COLOURS[i]).map_err(|e| io_err(path, e))?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -304,6 +352,7 @@ fn plot_velocity(result: &RunResult, path: &Path) -> Result<(), SimError> {
             })
             .collect();
         time_panel(panel, result, &series).map_err(|e| io_err(path, e))?;
+        draw_label(panel, ["v", "w"][p], BLACK).map_err(|e| io_err(path, e))?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
