@@ -237,3 +237,19 @@ fn a_frame_of_another_size_is_processed_after_resizing() {
         })
     );
 }
+
+#[test]
+fn huge_radii_equal_the_reference_without_a_huge_table() {
+    // A radius far beyond the frame covers it from every pixel: same result, bounded memory.
+    let img = frame(13, 7, Kind::Object, 7);
+    for radius in [19, 20, 1_000, u32::MAX] {
+        for speckle_radius in [0, 2, u32::MAX] {
+            let params = Params {
+                radius,
+                speckle_radius,
+                ..Params::default()
+            };
+            check(&img, params, Isa::Baseline).unwrap();
+        }
+    }
+}

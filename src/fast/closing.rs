@@ -10,6 +10,7 @@
 //! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
 //! image are skipped.
 
+use crate::vision::closing::effective_radius;
 use crate::vision::disk_half_widths;
 
 /// A lattice operation on u8 (max for dilation, min for erosion) and its identity element.
@@ -49,6 +50,14 @@ fn combine_into<L: Lattice>(out: &mut [u8], a: &[u8], b: &[u8]) {
     }
 }
 
+/// [`effective_radius`] for `usize` frame sides (sides beyond `u32` leave `r` unchanged).
+pub(crate) fn clamped_radius(r: u32, width: usize, height: usize) -> u32 {
+    match (u32::try_from(width), u32::try_from(height)) {
+        (Ok(w), Ok(h)) => effective_radius(r, w, h),
+        _ => r,
+    }
+}
+
 /// Disk morphology for one frame size and radius, with every buffer allocated once.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {
@@ -73,6 +82,7 @@ pub struct DiskMorph {
 impl DiskMorph {
     /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
     pub fn new(width: usize, height: usize, r: u32) -> Self {
+        let r = clamped_radius(r, width, height);
         let dmax = (r as usize).min(height.saturating_sub(1));
         let half = disk_half_widths(r);
         let r = r as usize;

@@ -103,6 +103,7 @@ pub struct BitDiskMorph {
 impl BitDiskMorph {
     /// Prepares the morphology of `width x height` masks with the disk of radius `r`.
     pub fn new(width: usize, height: usize, r: u32) -> Self {
+        let r = super::closing::clamped_radius(r, width, height);
         let dmax = (r as usize).min(height.saturating_sub(1));
         let half = disk_half_widths(r);
         let r = r as usize;

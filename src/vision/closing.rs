@@ -31,11 +31,21 @@ pub fn disk_half_widths(r: u32) -> Vec<u32> {
         .collect()
 }
 
+/// The radius that gives the same morphology as `r` on a `w x h` frame: a disk of radius
+/// `>= (w - 1) + (h - 1)` already covers the whole frame from every pixel, so a larger one gives
+/// the same result. Every backend clamps with this, which keeps huge radii cheap and overflow-free.
+///
+/// ```
+/// assert_eq!(ibvs::vision::closing::effective_radius(u32::MAX, 5, 3), 6);
+/// assert_eq!(ibvs::vision::closing::effective_radius(2, 5, 3), 2);
+/// ```
+pub fn effective_radius(r: u32, w: u32, h: u32) -> u32 {
+    r.min(w.saturating_sub(1).saturating_add(h.saturating_sub(1)))
+}
+
 fn morph(img: &GrayImage, r: u32, dilation: bool) -> GrayImage {
     let (w, h) = img.dimensions();
-    // A disk of radius >= (w - 1) + (h - 1) already covers the whole frame from every pixel, so
-    // a larger radius gives the same result; clamping keeps huge radii cheap and overflow-free.
-    let r = r.min((w.saturating_sub(1)).saturating_add(h.saturating_sub(1)));
+    let r = effective_radius(r, w, h);
     let half = disk_half_widths(r);
     let ri = r as i64;
     let src = img.as_raw();
