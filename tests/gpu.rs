@@ -319,3 +319,59 @@ fn gain_table_matches_for_large_sums() {
         assert_eq!(got, want, "gain table for S = {s}, N = {n}");
     }
 }
+
+/// The frames the simulator feeds the front end (taught, initial, each stage switch, final) of
+/// every built-in scenario: the GPU equals the CPU on each.
+#[test]
+fn frames_of_every_builtin_scenario_equal_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    for (name, _) in ibvs::sim::BUILTIN {
+        let (sc, source) = ibvs::sim::Scenario::load(name).expect("built-in scenario");
+        let mut cpu = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, sc.vision)
+            .expect("CPU backend")
+            .extractor;
+        let result = ibvs::sim::simulate(
+            &sc,
+            &source,
+            cpu.as_mut(),
+            &ibvs::sim::RunOptions::default(),
+            &mut |_, _, _| {},
+        )
+        .expect("simulation");
+        assert!(result.frames.len() >= 3, "{name}: frames kept");
+        for (frame_name, frame) in &result.frames {
+            assert_same(&ctx, sc.vision, frame, &format!("{name}-{frame_name}"));
+        }
+    }
+}
+
+/// `ibvs run task1` logs the same rows, bit for bit, on the GPU and on the CPU.
+#[test]
+fn task1_log_is_identical_on_gpu_and_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let (sc, source) = ibvs::sim::Scenario::load("task1").expect("built-in scenario");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut logs = Vec::new();
+    let mut cpu = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, sc.vision)
+        .expect("CPU backend")
+        .extractor;
+    let mut gpu_ex = GpuExtractor::new(ctx.clone(), sc.vision, 1).expect("GPU extractor");
+    let extractors: [(&str, &mut dyn FeatureExtractor); 2] =
+        [("cpu", cpu.as_mut()), ("gpu", &mut gpu_ex)];
+    for (label, ex) in extractors {
+        let options = ibvs::sim::RunOptions {
+            skip_frames: true,
+            ..Default::default()
+        };
+        let result =
+            ibvs::sim::simulate(&sc, &source, ex, &options, &mut |_, _, _| {}).expect("simulation");
+        assert!(result.converged, "{label}: task1 converges");
+        let out = dir.path().join(label);
+        ibvs::sim::output::write_run(&result, &out, false).expect("outputs");
+        logs.push(std::fs::read(out.join("log.csv")).expect("log.csv"));
+    }
+    assert!(
+        logs[0] == logs[1],
+        "log.csv differs between the CPU and the GPU"
+    );
+}
