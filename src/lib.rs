@@ -13,4 +13,5 @@ pub mod features;
 pub mod gpu;
 pub mod robot;
 pub mod sim;
+pub mod study;
 pub mod vision;

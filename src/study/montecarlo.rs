@@ -1,0 +1,568 @@
+//! The Monte-Carlo comparison of methods: the same sampled starts under every method, run in
+//! parallel, aggregated per method and shape.
+
+use super::envelope::{Envelope, Scene, Start};
+use super::markdown::{Table, sig};
+use super::statistics::Quantiles;
+use super::{OutputDir, StudyError, plot};
+use crate::control::Method;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// How one closed-loop run ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    /// The law reported convergence.
+    pub converged: bool,
+    /// Short, stable failure category for grouping (`"converged"` on success), e.g.
+    /// `"object lost"`, `"corner count mismatch"`, `"iteration cap"`.
+    pub category: String,
+    /// The full reason, as the loop gave it.
+    pub reason: String,
+    /// Iterations run.
+    pub iterations: u32,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Final camera position error against the taught pose (m), when the loop got that far.
+    pub final_translation_m: Option<f64>,
+    /// Final camera rotation error against the taught pose (deg).
+    pub final_rotation_deg: Option<f64>,
+}
+
+/// What a study needs from a closed-loop simulator. Implementations must be deterministic: the
+/// same arguments give the same outcome, whatever thread runs them.
+pub trait TrialRunner: Sync {
+    /// The scene of a shape (true camera, target outline, taught distance).
+    fn scene(&self, shape: &str) -> Result<Scene, StudyError>;
+    /// Whether a start can be set up (e.g. reached by inverse kinematics); returns the numbers
+    /// the runner needs to set it up again (e.g. joint angles), or why it cannot.
+    fn admit(&self, shape: &str, start: &Start) -> Result<Vec<f64>, String>;
+    /// Runs one servo from the start with the given method and noise seed.
+    fn run(&self, shape: &str, method: Method, start: &Start, setup: &[f64], seed: u64) -> Outcome;
+}
+
+/// The parameters of a study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyConfig {
+    /// Number of trials (starts); trial `i` uses shape `shapes[i % shapes.len()]`.
+    pub trials: usize,
+    /// Seed of the start sampling and of the per-trial noise seeds.
+    pub seed: u64,
+    /// Methods compared, each on every trial.
+    pub methods: Vec<Method>,
+    /// Shapes used.
+    pub shapes: Vec<String>,
+    /// The sampled envelope.
+    pub envelope: Envelope,
+    /// A converged run counts as accurate when its final camera position error is at most
+    /// this (m) ...
+    pub accurate_translation_m: f64,
+    /// ... and its rotation error at most this (deg).
+    pub accurate_rotation_deg: f64,
+}
+
+impl StudyConfig {
+    /// Range checks, with the offending parameter named.
+    pub fn validate(&self) -> Result<(), StudyError> {
+        let bad = |key: &str, value: String, reason: &str| StudyError::Parameter {
+            key: key.into(),
+            value,
+            reason: reason.into(),
+        };
+        if self.trials == 0 {
+            return Err(bad("--trials", "0".into(), "must be at least 1"));
+        }
+        if self.methods.is_empty() {
+            return Err(bad("--methods", String::new(), "name at least one method"));
+        }
+        if self.shapes.is_empty() {
+            return Err(bad("--shapes", String::new(), "name at least one shape"));
+        }
+        for (i, m) in self.methods.iter().enumerate() {
+            if self.methods[..i].contains(m) {
+                return Err(bad("--methods", m.name().into(), "listed twice"));
+            }
+        }
+        for (i, s) in self.shapes.iter().enumerate() {
+            if self.shapes[..i].contains(s) {
+                return Err(bad("--shapes", s.clone(), "listed twice"));
+            }
+        }
+        self.envelope.validate()
+    }
+}
+
+/// One trial: its start and every method's outcome from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// Trial index.
+    pub index: usize,
+    /// Shape.
+    pub shape: String,
+    /// The sampled start.
+    pub start: Start,
+    /// The runner's set-up numbers (e.g. initial joint angles, rad).
+    pub setup: Vec<f64>,
+    /// Noise seed of the trial (shared by every method).
+    pub seed: u64,
+    /// Outcome per method, in the order of the configuration's methods.
+    pub outcomes: Vec<MethodOutcome>,
+}
+
+/// One method's outcome on a trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodOutcome {
+    /// The method.
+    pub method: Method,
+    /// How the run ended.
+    #[serde(flatten)]
+    pub outcome: Outcome,
+}
+
+/// Aggregate of one method on one shape (or on all shapes, `shape = "all"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodShapeSummary {
+    /// Method.
+    pub method: Method,
+    /// Shape, or `"all"`.
+    pub shape: String,
+    /// Trials run.
+    pub trials: usize,
+    /// Runs that converged.
+    pub converged: usize,
+    /// `converged / trials`.
+    pub success_rate: f64,
+    /// Converged runs within the accuracy bounds of the configuration.
+    pub accurate: usize,
+    /// Iterations to converge (converged runs).
+    pub iterations: Option<Quantiles>,
+    /// Simulated time to converge (s, converged runs).
+    pub sim_time_s: Option<Quantiles>,
+    /// Final camera position error (mm, converged runs).
+    pub final_translation_mm: Option<Quantiles>,
+    /// Final camera rotation error (deg, converged runs).
+    pub final_rotation_deg: Option<Quantiles>,
+    /// Failed runs by category.
+    pub failures: BTreeMap<String, usize>,
+}
+
+/// The whole study: what was run, the aggregates and every trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyReport {
+    /// The command that regenerates this report.
+    pub command: String,
+    /// The parameters.
+    pub config: StudyConfig,
+    /// Aggregates per method and shape, then per method over all shapes.
+    pub summary: Vec<MethodShapeSummary>,
+    /// Every trial.
+    pub trials: Vec<TrialRecord>,
+}
+
+/// Noise seed of trial `index`: a fixed mix of the study seed and the index (splitmix64), so
+/// neighbouring studies and trials do not share noise.
+pub fn trial_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Samples the starts, runs every method on every trial in parallel (`on_run_done` is called
+/// once per finished run, from any thread, e.g. to advance a progress bar) and aggregates.
+/// The report depends only on the configuration and the runner, not on the thread count.
+pub fn run_study(
+    config: &StudyConfig,
+    runner: &dyn TrialRunner,
+    command: &str,
+    on_run_done: &(dyn Fn() + Sync),
+) -> Result<StudyReport, StudyError> {
+    config.validate()?;
+    let mut scenes = BTreeMap::new();
+    for shape in &config.shapes {
+        scenes.insert(shape.clone(), runner.scene(shape)?);
+    }
+    // Starts first (cheap, and every method must share them), in parallel too: IK may be slow.
+    let starts: Vec<(usize, String, Start, Vec<f64>)> = (0..config.trials)
+        .into_par_iter()
+        .map(|i| {
+            let shape = &config.shapes[i % config.shapes.len()];
+            let (start, setup) = config.envelope.sample(&scenes[shape], config.seed, i, shape, |s| {
+                runner.admit(shape, s)
+            })?;
+            Ok((i, shape.clone(), start, setup))
+        })
+        .collect::<Result<_, StudyError>>()?;
+    let jobs: Vec<(usize, Method)> = (0..config.trials)
+        .flat_map(|i| config.methods.iter().map(move |&m| (i, m)))
+        .collect();
+    let outcomes: Vec<Outcome> = jobs
+        .par_iter()
+        .map(|&(i, m)| {
+            let (_, shape, start, setup) = &starts[i];
+            let o = runner.run(shape, m, start, setup, trial_seed(config.seed, i));
+            on_run_done();
+            o
+        })
+        .collect();
+    let mut trials: Vec<TrialRecord> = starts
+        .into_iter()
+        .map(|(index, shape, start, setup)| TrialRecord {
+            index,
+            shape,
+            start,
+            setup,
+            seed: trial_seed(config.seed, index),
+            outcomes: Vec::with_capacity(config.methods.len()),
+        })
+        .collect();
+    for (&(i, method), outcome) in jobs.iter().zip(outcomes) {
+        trials[i].outcomes.push(MethodOutcome { method, outcome });
+    }
+    let summary = summarize(config, &trials);
+    Ok(StudyReport {
+        command: command.into(),
+        config: config.clone(),
+        summary,
+        trials,
+    })
+}
+
+/// Aggregates per method and shape, then per method over all shapes.
+pub fn summarize(config: &StudyConfig, trials: &[TrialRecord]) -> Vec<MethodShapeSummary> {
+    let mut out = Vec::new();
+    let all = String::from("all");
+    for &method in &config.methods {
+        let shapes: Vec<&String> = config.shapes.iter().chain(std::iter::once(&all)).collect();
+        for shape in shapes {
+            let runs: Vec<&Outcome> = trials
+                .iter()
+                .filter(|t| shape == &all || &t.shape == shape)
+                .flat_map(|t| t.outcomes.iter())
+                .filter(|o| o.method == method)
+                .map(|o| &o.outcome)
+                .collect();
+            out.push(summarize_runs(config, method, shape, &runs));
+        }
+    }
+    out
+}
+
+fn summarize_runs(
+    config: &StudyConfig,
+    method: Method,
+    shape: &str,
+    runs: &[&Outcome],
+) -> MethodShapeSummary {
+    let ok: Vec<&&Outcome> = runs.iter().filter(|o| o.converged).collect();
+    let pick = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Vec<f64> {
+        ok.iter().filter_map(|o| f(o)).collect()
+    };
+    let mut failures = BTreeMap::new();
+    for o in runs.iter().filter(|o| !o.converged) {
+        *failures.entry(o.category.clone()).or_insert(0) += 1;
+    }
+    let accurate = ok
+        .iter()
+        .filter(|o| {
+            matches!((o.final_translation_m, o.final_rotation_deg), (Some(t), Some(r))
+                if t <= config.accurate_translation_m && r <= config.accurate_rotation_deg)
+        })
+        .count();
+    MethodShapeSummary {
+        method,
+        shape: shape.into(),
+        trials: runs.len(),
+        converged: ok.len(),
+        success_rate: if runs.is_empty() {
+            0.0
+        } else {
+            ok.len() as f64 / runs.len() as f64
+        },
+        accurate,
+        iterations: Quantiles::of(&pick(&|o| Some(f64::from(o.iterations)))),
+        sim_time_s: Quantiles::of(&pick(&|o| Some(o.sim_time_s))),
+        final_translation_mm: Quantiles::of(&pick(&|o| o.final_translation_m.map(|t| t * 1e3))),
+        final_rotation_deg: Quantiles::of(&pick(&|o| o.final_rotation_deg)),
+        failures,
+    }
+}
+
+/// Colour of a method in every plot (RGB), listed in the report's legend.
+pub fn method_colour(m: Method) -> (u8, u8, u8) {
+    match m {
+        Method::Thesis => (31, 119, 180),
+        Method::Tahri => (255, 127, 14),
+        Method::Points => (44, 160, 44),
+    }
+}
+
+fn colour_name(m: Method) -> &'static str {
+    match m {
+        Method::Thesis => "blue",
+        Method::Tahri => "orange",
+        Method::Points => "green",
+    }
+}
+
+/// The Markdown report.
+pub fn render_markdown(r: &StudyReport) -> String {
+    let c = &r.config;
+    let e = &c.envelope;
+    let mut md = String::from("# Monte-Carlo comparison of servo methods\n\n");
+    md += &format!("Regenerate with:\n\n```sh\n{}\n```\n\n", r.command);
+    md += &format!(
+        "{} trials (shapes {} in turn), seed {}, every method on the same starts. Envelope \
+         (see `docs/study.md`): distance {}..{} x the taught distance, lateral offset up to {} \
+         of the half-footprint, tilt up to {} deg, roll up to +-{} deg, at least {} of the target \
+         visible.\n\n",
+        c.trials,
+        c.shapes.join(", "),
+        c.seed,
+        e.distance_min,
+        e.distance_max,
+        e.lateral,
+        e.max_tilt_deg,
+        e.max_roll_deg,
+        e.min_visible
+    );
+    let partial = r
+        .trials
+        .iter()
+        .filter(|t| t.start.visible_fraction < 1.0 - 1e-9)
+        .count();
+    md += &format!(
+        "{partial} of {} starts see the target only partly.\n\n",
+        r.trials.len()
+    );
+    md += "## Success and accuracy\n\n";
+    md += &format!(
+        "`accurate`: converged with a final camera pose error of at most {} mm and {} deg.\n\n",
+        sig(c.accurate_translation_m * 1e3, 3),
+        sig(c.accurate_rotation_deg, 3)
+    );
+    let mut t = Table::new(&[
+        "method",
+        "shape",
+        "trials",
+        "converged",
+        "success",
+        "accurate",
+        "iterations (median / p90 / max)",
+        "sim. time s (median / p90)",
+    ]);
+    for s in &r.summary {
+        let q3 = |q: &Option<Quantiles>| {
+            q.map_or("-".into(), |q| {
+                format!("{} / {} / {}", sig(q.median, 3), sig(q.p90, 3), sig(q.max, 3))
+            })
+        };
+        let q2 = |q: &Option<Quantiles>| {
+            q.map_or("-".into(), |q| format!("{} / {}", sig(q.median, 3), sig(q.p90, 3)))
+        };
+        t.row(vec![
+            s.method.name().into(),
+            s.shape.clone(),
+            s.trials.to_string(),
+            s.converged.to_string(),
+            format!("{:.1} %", 100.0 * s.success_rate),
+            s.accurate.to_string(),
+            q3(&s.iterations),
+            q2(&s.sim_time_s),
+        ]);
+    }
+    md += &t.render();
+    md += "\n## Final pose error of the converged runs\n\n";
+    let mut t = Table::new(&[
+        "method",
+        "shape",
+        "translation mm (median / p90 / max)",
+        "rotation deg (median / p90 / max)",
+    ]);
+    for s in &r.summary {
+        let q = |q: &Option<Quantiles>| {
+            q.map_or("-".into(), |q| {
+                format!("{} / {} / {}", sig(q.median, 3), sig(q.p90, 3), sig(q.max, 3))
+            })
+        };
+        t.row(vec![
+            s.method.name().into(),
+            s.shape.clone(),
+            q(&s.final_translation_mm),
+            q(&s.final_rotation_deg),
+        ]);
+    }
+    md += &t.render();
+    md += "\n## Failure reasons\n\n";
+    let mut t = Table::new(&["method", "shape", "reason", "runs"]);
+    let mut any = false;
+    for s in r.summary.iter().filter(|s| s.shape != "all") {
+        for (reason, n) in &s.failures {
+            any = true;
+            t.row(vec![
+                s.method.name().into(),
+                s.shape.clone(),
+                reason.clone(),
+                n.to_string(),
+            ]);
+        }
+    }
+    md += &if any {
+        t.render()
+    } else {
+        "No run failed.\n".into()
+    };
+    md += "\n## Plots\n\nColours: ";
+    md += &c
+        .methods
+        .iter()
+        .map(|&m| format!("{} {}", m.name(), colour_name(m)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    md += ". Plots carry numbers on their axes only (no fonts are needed to draw them).\n\n";
+    md += "- `success.png`: success rate (0..1, y) per shape (groups, in the order above, then \
+           all shapes), one bar per method.\n";
+    md += "- `translation_cdf.png`: fraction of trials (y, 0..1) converged with a final camera \
+           position error of at most x mm (log x axis); a curve ending below 1 shows the failures.\n";
+    md += "- `iterations_cdf.png`: fraction of trials (y) converged within x iterations.\n\n";
+    md += "Per-trial starts and outcomes are in `study.json`.\n";
+    md
+}
+
+/// Writes `study.json`, `report.md` and the plots into `out` (not yet committed).
+pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> {
+    out.write_json("study.json", r)?;
+    out.write("report.md", &render_markdown(r))?;
+    let mut groups: Vec<String> = r.config.shapes.clone();
+    groups.push("all".into());
+    let series: Vec<plot::Series> = r
+        .config
+        .methods
+        .iter()
+        .map(|&m| plot::Series {
+            colour: method_colour(m),
+            values: groups
+                .iter()
+                .map(|g| {
+                    r.summary
+                        .iter()
+                        .find(|s| s.method == m && &s.shape == g)
+                        .map_or(0.0, |s| s.success_rate)
+                })
+                .collect(),
+        })
+        .collect();
+    plot::bars(&out.path("success.png"), groups.len(), &series, 0.0, 1.0)?;
+    let per_method = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Vec<plot::Series> {
+        r.config
+            .methods
+            .iter()
+            .map(|&m| plot::Series {
+                colour: method_colour(m),
+                values: r
+                    .trials
+                    .iter()
+                    .flat_map(|t| t.outcomes.iter())
+                    .filter(|o| o.method == m)
+                    .map(|o| {
+                        if o.outcome.converged {
+                            f(&o.outcome).unwrap_or(f64::INFINITY)
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    plot::cdf(
+        &out.path("translation_cdf.png"),
+        &per_method(&|o| o.final_translation_m.map(|t| (t * 1e3).max(1e-3))),
+        true,
+    )?;
+    plot::cdf(
+        &out.path("iterations_cdf.png"),
+        &per_method(&|o| Some(f64::from(o.iterations))),
+        false,
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic stand-in for the simulator: converges when the tilt is small.
+    struct Toy;
+    impl TrialRunner for Toy {
+        fn scene(&self, _shape: &str) -> Result<Scene, StudyError> {
+            Ok(Scene {
+                width: 320,
+                height: 240,
+                focal: 500.0,
+                u0: 159.5,
+                v0: 119.5,
+                outline: vec![[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]],
+                taught_distance: 0.5,
+            })
+        }
+        fn admit(&self, _shape: &str, start: &Start) -> Result<Vec<f64>, String> {
+            Ok(vec![start.distance])
+        }
+        fn run(&self, _s: &str, m: Method, start: &Start, setup: &[f64], seed: u64) -> Outcome {
+            assert_eq!(setup, &[start.distance]);
+            let limit = match m {
+                Method::Points => 10.0,
+                _ => 30.0,
+            };
+            let converged = start.tilt_deg < limit;
+            Outcome {
+                converged,
+                category: if converged { "converged" } else { "iteration cap" }.into(),
+                reason: String::new(),
+                iterations: (start.tilt_deg * 10.0) as u32 + (seed % 3) as u32,
+                sim_time_s: start.tilt_deg,
+                final_translation_m: Some(1e-4 * start.tilt_deg),
+                final_rotation_deg: Some(0.01),
+            }
+        }
+    }
+
+    fn config() -> StudyConfig {
+        StudyConfig {
+            trials: 12,
+            seed: 5,
+            methods: vec![Method::Thesis, Method::Points],
+            shapes: vec!["a".into(), "b".into()],
+            envelope: Envelope::default(),
+            accurate_translation_m: 0.005,
+            accurate_rotation_deg: 1.0,
+        }
+    }
+
+    #[test]
+    fn aggregates_count_every_run_once() {
+        let r = run_study(&config(), &Toy, "cmd", &|| {}).unwrap();
+        assert_eq!(r.trials.len(), 12);
+        assert!(r.trials.iter().all(|t| t.outcomes.len() == 2));
+        for s in &r.summary {
+            let failed: usize = s.failures.values().sum();
+            assert_eq!(s.converged + failed, s.trials);
+            assert_eq!(s.trials, if s.shape == "all" { 12 } else { 6 });
+        }
+        // Points converge only below 10 deg of tilt, the thesis law below 30: never more often.
+        let rate = |m| r.summary.iter().find(|s| s.method == m && s.shape == "all").unwrap();
+        assert!(rate(Method::Points).converged <= rate(Method::Thesis).converged);
+    }
+
+    #[test]
+    fn bad_parameters_name_the_option() {
+        let mut c = config();
+        c.trials = 0;
+        assert!(run_study(&c, &Toy, "", &|| {}).unwrap_err().to_string().contains("--trials"));
+        let mut c = config();
+        c.methods = vec![Method::Tahri, Method::Tahri];
+        assert!(run_study(&c, &Toy, "", &|| {}).unwrap_err().to_string().contains("--methods"));
+    }
+}
