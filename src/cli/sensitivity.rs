@@ -1,10 +1,32 @@
 //! `ibvs sensitivity`: sensitivity of rotation features to tilt (thesis Table 3-1).
 
+use anyhow::Context;
+use ibvs::study::sensitivity::{SensitivityConfig, measure, render_markdown};
+use ibvs::study::OutputDir;
+use std::path::PathBuf;
+
 /// Arguments of `ibvs sensitivity`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Directory to write `sensitivity.md` and `sensitivity.json` into (must not exist, or be empty).
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 /// Runs `ibvs sensitivity`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`ibvs sensitivity` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let command = format!("ibvs sensitivity --out {}", args.out.display());
+    let out = OutputDir::create(&args.out)?;
+    let report = measure(&SensitivityConfig::default(), &command).context("measuring Table 3-1")?;
+    out.write_json("sensitivity.json", &report)?;
+    out.write("sensitivity.md", &render_markdown(&report))?;
+    let dest = out.commit()?;
+    let p = report.pattern;
+    println!(
+        "sx follows rotation about x: {}; sy follows rotation about y: {}; report in {}",
+        p.sx_follows_x,
+        p.sy_follows_y,
+        dest.display()
+    );
+    Ok(())
 }
