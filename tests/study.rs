@@ -34,3 +34,80 @@ fn table_3_1_sx_follows_x_and_sy_follows_y() {
         assert!(e(Axis::X, a).px * e(Axis::X, -a).px >= 0.0, "e_Px about x, +-{a} deg");
     }
 }
+
+use ibvs::backend::BackendKind;
+use ibvs::control::Method;
+use ibvs::study::compare::compare;
+use ibvs::study::montecarlo::{StudyConfig, run_study};
+use ibvs::study::simulated::{SimOcclusion, SimRunner};
+use ibvs::study::Envelope;
+
+/// Thesis Table 5-4: with one corner hidden the point-based method finds a different number of
+/// corners and cannot start; the moment-based method keeps servoing.
+#[test]
+fn occlusion_stops_points_and_not_moments() {
+    let bench = SimOcclusion::new("occlusion", BackendKind::Cpu, Some(12)).unwrap();
+    let r = compare(&bench, &[Method::Thesis, Method::Points], "test").unwrap();
+    let taught = r.desired.corners.as_ref().unwrap().len();
+    assert_eq!(taught, 4, "the taught rectangle has 4 corners: {:?}", r.desired.corners);
+    assert_eq!(r.regular.corners.as_ref().unwrap().len(), 4);
+    assert!(r.regular_corner_errors.is_ok());
+    let found = r.occluded.corners.as_ref().unwrap().len();
+    assert_ne!(found, taught, "the occluder must change the corner count");
+    let e2 = r.occluded_corner_errors.as_ref().unwrap_err();
+    assert!(e2.contains("do not match"), "{e2}");
+    let run = |m: Method, occluded: bool| {
+        &r.runs
+            .iter()
+            .find(|x| x.method == m && x.occluded == occluded)
+            .unwrap()
+            .outcome
+    };
+    let points = run(Method::Points, true);
+    assert_eq!(points.category, "corner count mismatch", "{points:?}");
+    assert_eq!(points.iterations, 0);
+    let moments = run(Method::Thesis, true);
+    assert!(
+        moments.converged || moments.category == "iteration cap",
+        "moments stopped early: {moments:?}"
+    );
+    assert!(moments.converged || moments.iterations == 12);
+    // Without the occluder the point-based law starts normally.
+    let points_regular = run(Method::Points, false);
+    assert_ne!(points_regular.category, "corner count mismatch", "{points_regular:?}");
+    assert!(points_regular.iterations > 0);
+}
+
+/// The same seed gives the same study, byte for byte.
+#[test]
+fn a_study_is_deterministic_for_a_seed() {
+    let config = StudyConfig {
+        trials: 2,
+        seed: 42,
+        methods: vec![Method::Thesis, Method::Points],
+        shapes: vec!["rectangle".into(), "star".into()],
+        envelope: Envelope::default(),
+        accurate_translation_m: 0.005,
+        accurate_rotation_deg: 1.0,
+    };
+    let shapes = config.shapes.clone();
+    let runner = SimRunner::new(&shapes, BackendKind::Cpu, Some(10)).unwrap();
+    let a = run_study(&config, &runner, "test", &|| {}).unwrap();
+    let b = run_study(&config, &runner, "test", &|| {}).unwrap();
+    let (ja, jb) = (
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap(),
+    );
+    assert_eq!(ja, jb);
+    assert_eq!(a.trials.len(), 2);
+    assert!(a.trials.iter().all(|t| t.outcomes.len() == 2));
+    // Every run really ran the loop (or says why it could not).
+    for t in &a.trials {
+        for o in &t.outcomes {
+            assert!(o.outcome.iterations > 0 || !o.outcome.reason.is_empty(), "{o:?}");
+        }
+    }
+    // Another seed gives other starts.
+    let c = run_study(&StudyConfig { seed: 43, ..config }, &runner, "test", &|| {}).unwrap();
+    assert_ne!(a.trials[0].start, c.trials[0].start);
+}

@@ -1,10 +1,63 @@
-//! `ibvs compare`: compares servo methods on a scenario.
+//! `ibvs compare occlusion --out DIR`: the point-based and moment-based methods on the
+//! occlusion scenario, without and with the occluder (thesis Table 5-4).
+
+use super::study::parse_methods;
+use anyhow::Context;
+use ibvs::backend::BackendKind;
+use ibvs::study::OutputDir;
+use ibvs::study::compare::{compare, render_markdown};
+use ibvs::study::simulated::SimOcclusion;
+use std::path::PathBuf;
 
 /// Arguments of `ibvs compare`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// The scenario: `occlusion` (built in) or a scenario file with an `[occluder]`.
+    pub scenario: String,
+    /// Directory to write `compare.md` and `compare.json` into (must not exist, or be empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Methods to run, comma-separated: thesis, tahri, points.
+    #[arg(long, default_value = "thesis,tahri,points")]
+    pub methods: String,
+    /// Which front end processes the frames.
+    #[arg(long, value_enum, default_value_t = BackendKind::Cpu)]
+    pub backend: BackendKind,
+    /// Overrides the scenario's iteration cap.
+    #[arg(long)]
+    pub max_iterations: Option<u32>,
+}
 
 /// Runs `ibvs compare`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`ibvs compare` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let methods = parse_methods(&args.methods)?;
+    if args.max_iterations == Some(0) {
+        anyhow::bail!("--max-iterations must be at least 1");
+    }
+    let mut command = format!(
+        "ibvs compare {} --out {} --methods {} --backend {}",
+        args.scenario,
+        args.out.display(),
+        args.methods,
+        format!("{:?}", args.backend).to_lowercase()
+    );
+    if let Some(n) = args.max_iterations {
+        command += &format!(" --max-iterations {n}");
+    }
+    let out = OutputDir::create(&args.out)?;
+    let bench = SimOcclusion::new(&args.scenario, args.backend, args.max_iterations)?;
+    let report = compare(&bench, &methods, &command).context("running the comparison")?;
+    out.write_json("compare.json", &report)?;
+    out.write("compare.md", &render_markdown(&report))?;
+    let dest = out.commit()?;
+    for r in &report.runs {
+        println!(
+            "{:>6} {:>10}: {}",
+            r.method.name(),
+            if r.occluded { "occluded" } else { "regular" },
+            r.outcome.reason
+        );
+    }
+    println!("report in {}", dest.display());
+    Ok(())
 }

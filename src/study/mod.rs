@@ -13,6 +13,7 @@ pub mod montecarlo;
 pub mod output;
 pub mod plot;
 pub mod sensitivity;
+pub mod simulated;
 pub mod statistics;
 
 pub use envelope::{Envelope, Scene, Start};

@@ -1,0 +1,330 @@
+//! The studies on the closed-loop simulator: [`SimRunner`] runs Monte-Carlo trials from the
+//! built-in scenario of each shape, [`SimOcclusion`] is the occlusion comparison's bench.
+
+use super::compare::{OcclusionBench, View};
+use super::envelope::{Scene, Start};
+use super::montecarlo::{Outcome, TrialRunner};
+use super::StudyError;
+use crate::backend::{self, BackendKind};
+use crate::control::{Method, corners::detect_corners};
+use crate::features::ThesisFeatures;
+use crate::robot::{self, Chain};
+use crate::sim::run::{RunResult, StopKind};
+use crate::sim::scenario::{InitialSpec, PoseFrame, Source};
+use crate::sim::{RunOptions, Scenario, simulate};
+use crate::vision::RawMoments;
+use image::GrayImage;
+use nalgebra::Isometry3;
+use std::collections::BTreeMap;
+
+/// The study's shapes and the built-in scenario each comes from.
+pub const SHAPES: &[(&str, &str)] = &[("rectangle", "task1"), ("star", "task3"), ("datecore", "task4")];
+
+fn sim_error(what: &str, e: impl std::fmt::Display) -> StudyError {
+    StudyError::Measurement(format!("{what}: {e}"))
+}
+
+/// A shape's scenario, robot and taught configuration, loaded once.
+struct Prepared {
+    sc: Scenario,
+    source: Source,
+    chain: Chain,
+    q_taught: Vec<f64>,
+    target_pose: Isometry3<f64>,
+}
+
+impl Prepared {
+    fn load(scenario: &str, backend: BackendKind) -> Result<Self, StudyError> {
+        let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
+        let urdf = sc.urdf_text(&source).map_err(|e| sim_error(scenario, e))?;
+        let chain = Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip)
+            .map_err(|e| sim_error(scenario, e))?;
+        // The simulator places the taught pose by IK; one iteration gives its joints.
+        let mut ex = backend::open(backend, sc.vision)
+            .map_err(|e| sim_error("backend", e))?
+            .extractor;
+        let opts = RunOptions {
+            max_iterations: Some(1),
+            skip_frames: true,
+        };
+        let r = simulate(&sc, &source, ex.as_mut(), &opts, &mut |_, _, _| {})
+            .map_err(|e| sim_error(scenario, e))?;
+        let target_pose = sc.target.pose.isometry();
+        Ok(Self {
+            q_taught: r.taught_joints,
+            sc,
+            source,
+            chain,
+            target_pose,
+        })
+    }
+
+    fn joints_deg(&self, q: &[f64]) -> Vec<f64> {
+        q.iter()
+            .zip(self.chain.joints())
+            .map(|(x, j)| if j.kind.is_rotational() { x.to_degrees() } else { *x })
+            .collect()
+    }
+}
+
+/// How a simulator run maps onto a study outcome.
+fn outcome(r: Result<RunResult, String>) -> Outcome {
+    match r {
+        Ok(r) => {
+            let category = match r.reason.kind {
+                StopKind::Converged => "converged".to_string(),
+                StopKind::ObjectLost => "object lost".into(),
+                StopKind::JointLimit => "joint limit".into(),
+                StopKind::Singularity => "singularity".into(),
+                StopKind::NonFinite => "non-finite value".into(),
+                StopKind::IterationCap => "iteration cap".into(),
+                StopKind::ControlError => {
+                    let d = &r.reason.detail;
+                    if d.contains("corner count mismatch") {
+                        "corner count mismatch".into()
+                    } else if d.contains("object lost") {
+                        "object lost".into()
+                    } else if d.contains("singular") {
+                        "singular interaction matrix".into()
+                    } else if d.contains("undefined") {
+                        "feature undefined".into()
+                    } else {
+                        "control law error".into()
+                    }
+                }
+            };
+            let pe = r.final_pose_error;
+            let finite = pe.translation_m.is_finite() && pe.rotation_deg.is_finite();
+            Outcome {
+                converged: r.converged,
+                category,
+                reason: r.reason.detail,
+                iterations: r.iterations,
+                sim_time_s: r.sim_time,
+                final_translation_m: finite.then_some(pe.translation_m),
+                final_rotation_deg: finite.then_some(pe.rotation_deg),
+            }
+        }
+        Err(e) => Outcome {
+            converged: false,
+            category: "set-up error".into(),
+            reason: e,
+            iterations: 0,
+            sim_time_s: 0.0,
+            final_translation_m: None,
+            final_rotation_deg: None,
+        },
+    }
+}
+
+/// Monte-Carlo trials on the simulator.
+pub struct SimRunner {
+    shapes: BTreeMap<String, Prepared>,
+    backend: BackendKind,
+    max_iterations: Option<u32>,
+}
+
+impl SimRunner {
+    /// Loads the scenarios of the named shapes (see [`SHAPES`]).
+    pub fn new(
+        shapes: &[String],
+        backend: BackendKind,
+        max_iterations: Option<u32>,
+    ) -> Result<Self, StudyError> {
+        let mut map = BTreeMap::new();
+        for s in shapes {
+            let Some((_, scenario)) = SHAPES.iter().find(|(n, _)| n == s) else {
+                return Err(StudyError::Parameter {
+                    key: "--shapes".into(),
+                    value: s.clone(),
+                    reason: format!(
+                        "unknown shape; known: {}",
+                        SHAPES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                    ),
+                });
+            };
+            map.insert(s.clone(), Prepared::load(scenario, backend)?);
+        }
+        Ok(Self {
+            shapes: map,
+            backend,
+            max_iterations,
+        })
+    }
+
+    fn get(&self, shape: &str) -> Result<&Prepared, StudyError> {
+        self.shapes.get(shape).ok_or_else(|| StudyError::Parameter {
+            key: "--shapes".into(),
+            value: shape.into(),
+            reason: "not loaded".into(),
+        })
+    }
+}
+
+impl TrialRunner for SimRunner {
+    fn scene(&self, shape: &str) -> Result<Scene, StudyError> {
+        let p = self.get(shape)?;
+        let (u0, v0) = p.sc.camera.principal();
+        let outline = crate::sim::target::outline(&p.sc.target.shape)
+            .iter()
+            .map(|q| [q.x, q.y])
+            .collect();
+        let t = p.sc.taught.position;
+        Ok(Scene {
+            width: p.sc.camera.width,
+            height: p.sc.camera.height,
+            focal: p.sc.camera.focal,
+            u0,
+            v0,
+            outline,
+            taught_distance: (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt(),
+        })
+    }
+
+    fn admit(&self, shape: &str, start: &Start) -> Result<Vec<f64>, String> {
+        let p = self.get(shape).map_err(|e| e.to_string())?;
+        let goal = p.target_pose * start.camera_in_target();
+        let sol = robot::ik(&p.chain, &goal, &p.q_taught, &robot::IkOptions::default())
+            .map_err(|e| format!("unreachable: {e}"))?;
+        Ok(sol.q.iter().copied().collect())
+    }
+
+    fn run(&self, shape: &str, method: Method, _start: &Start, setup: &[f64], seed: u64) -> Outcome {
+        let r = (|| -> Result<RunResult, String> {
+            let p = self.get(shape).map_err(|e| e.to_string())?;
+            let mut sc = p.sc.clone();
+            sc.control.method = method;
+            sc.initial = InitialSpec {
+                joints_deg: Some(p.joints_deg(setup)),
+                camera: None,
+                frame: PoseFrame::Target,
+            };
+            sc.sim.seed = seed;
+            let mut ex = backend::open(self.backend, sc.vision)
+                .map_err(|e| e.to_string())?
+                .extractor;
+            let opts = RunOptions {
+                max_iterations: self.max_iterations,
+                skip_frames: true,
+            };
+            simulate(&sc, &p.source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+        })();
+        outcome(r)
+    }
+}
+
+/// The occlusion comparison on a scenario with an occluder (the built-in `occlusion`).
+pub struct SimOcclusion {
+    sc: Scenario,
+    source: Source,
+    backend: BackendKind,
+    max_iterations: Option<u32>,
+}
+
+impl SimOcclusion {
+    /// Loads the scenario (a built-in name or a file); it must have an occluder.
+    pub fn new(
+        scenario: &str,
+        backend: BackendKind,
+        max_iterations: Option<u32>,
+    ) -> Result<Self, StudyError> {
+        let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
+        if sc.occluder.is_none() {
+            return Err(StudyError::Parameter {
+                key: "scenario".into(),
+                value: scenario.into(),
+                reason: "has no [occluder]: nothing to compare".into(),
+            });
+        }
+        Ok(Self {
+            sc,
+            source,
+            backend,
+            max_iterations,
+        })
+    }
+
+    fn variant(&self, method: Method, occluded: bool) -> Scenario {
+        let mut sc = self.sc.clone();
+        sc.control.method = method;
+        if !occluded {
+            sc.occluder = None;
+        }
+        sc
+    }
+
+    /// One iteration of the loop: the taught and the first frame, as the simulator renders them.
+    fn first_frames(&self, occluded: bool) -> Result<(GrayImage, GrayImage), StudyError> {
+        let sc = self.variant(Method::Thesis, occluded);
+        let mut ex = backend::open(self.backend, sc.vision)
+            .map_err(|e| sim_error("backend", e))?
+            .extractor;
+        let opts = RunOptions {
+            max_iterations: Some(1),
+            skip_frames: false,
+        };
+        let r = simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {})
+            .map_err(|e| sim_error(&sc.name, e))?;
+        let find = |name: &str| {
+            r.frames
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, f)| f.clone())
+                .ok_or_else(|| StudyError::Measurement(format!("the simulator kept no {name} frame")))
+        };
+        Ok((find("taught")?, find("initial")?))
+    }
+
+    fn view(&self, frame: &GrayImage) -> Result<View, StudyError> {
+        let mut ex = backend::open(self.backend, self.sc.vision)
+            .map_err(|e| sim_error("backend", e))?
+            .extractor;
+        let stages = ex.stages(frame).map_err(|e| sim_error("front end", e))?;
+        let (u0, v0) = self.sc.camera.principal();
+        let (u0, v0) = (
+            u0 + self.sc.model.principal_point_offset[0],
+            v0 + self.sc.model.principal_point_offset[1],
+        );
+        let raw = RawMoments::of_mask(&stages.mask);
+        let f = ThesisFeatures::from_raw(&raw, u0, v0).map_err(|e| sim_error("features", e))?;
+        let c = detect_corners(&stages.mask, self.sc.control.corner_tolerance_px);
+        let corners = if c.is_empty() {
+            Err("no corners found".into())
+        } else {
+            Ok(c.iter().map(|&(u, v)| [u - u0, v - v0]).collect())
+        };
+        Ok(View {
+            corners,
+            moments: f.to_array(),
+        })
+    }
+}
+
+impl OcclusionBench for SimOcclusion {
+    fn scenario(&self) -> String {
+        self.sc.name.clone()
+    }
+
+    fn desired(&self) -> Result<View, StudyError> {
+        self.view(&self.first_frames(true)?.0)
+    }
+
+    fn initial(&self, occluded: bool) -> Result<View, StudyError> {
+        self.view(&self.first_frames(occluded)?.1)
+    }
+
+    fn run(&self, method: Method, occluded: bool) -> Outcome {
+        let sc = self.variant(method, occluded);
+        let r = (|| -> Result<RunResult, String> {
+            let mut ex = backend::open(self.backend, sc.vision)
+                .map_err(|e| e.to_string())?
+                .extractor;
+            let opts = RunOptions {
+                max_iterations: self.max_iterations,
+                skip_frames: true,
+            };
+            simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+        })();
+        outcome(r)
+    }
+}
