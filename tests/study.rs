@@ -26,30 +26,43 @@ fn table_3_1_sx_follows_x_and_sy_follows_y() {
             .errors
     };
     for a in [10.0, 20.0, 30.0] {
-        assert!(e(Axis::X, a).sx * e(Axis::X, -a).sx < 0.0, "e_sx about x, +-{a} deg");
-        assert!(e(Axis::Y, a).sy * e(Axis::Y, -a).sy < 0.0, "e_sy about y, +-{a} deg");
+        assert!(
+            e(Axis::X, a).sx * e(Axis::X, -a).sx < 0.0,
+            "e_sx about x, +-{a} deg"
+        );
+        assert!(
+            e(Axis::Y, a).sy * e(Axis::Y, -a).sy < 0.0,
+            "e_sy about y, +-{a} deg"
+        );
         assert!(e(Axis::X, a).sy.abs() <= 0.1 * e(Axis::X, a).sx.abs());
         assert!(e(Axis::Y, a).sx.abs() <= 0.1 * e(Axis::Y, a).sy.abs());
         // Px is even in the rotation: same sign both ways (or zero).
-        assert!(e(Axis::X, a).px * e(Axis::X, -a).px >= 0.0, "e_Px about x, +-{a} deg");
+        assert!(
+            e(Axis::X, a).px * e(Axis::X, -a).px >= 0.0,
+            "e_Px about x, +-{a} deg"
+        );
     }
 }
 
 use ibvs::backend::BackendKind;
 use ibvs::control::Method;
+use ibvs::study::Envelope;
 use ibvs::study::compare::compare;
 use ibvs::study::montecarlo::{StudyConfig, run_study};
 use ibvs::study::simulated::{SimOcclusion, SimRunner};
-use ibvs::study::Envelope;
 
 /// Thesis Table 5-4: with one corner hidden the point-based method finds a different number of
 /// corners and cannot start; the moment-based method keeps servoing.
 #[test]
 fn occlusion_stops_points_and_not_moments() {
-    let bench = SimOcclusion::new("occlusion", BackendKind::Cpu, Some(12)).unwrap();
+    let bench = SimOcclusion::new("occlusion", BackendKind::Cpu, Some(12), Some(6.0)).unwrap();
     let r = compare(&bench, &[Method::Thesis, Method::Points], "test").unwrap();
     let taught = r.desired.corners.as_ref().unwrap().len();
-    assert_eq!(taught, 4, "the taught rectangle has 4 corners: {:?}", r.desired.corners);
+    assert_eq!(
+        taught, 4,
+        "the taught rectangle has 4 corners: {:?}",
+        r.desired.corners
+    );
     assert_eq!(r.regular.corners.as_ref().unwrap().len(), 4);
     assert!(r.regular_corner_errors.is_ok());
     let found = r.occluded.corners.as_ref().unwrap().len();
@@ -74,7 +87,10 @@ fn occlusion_stops_points_and_not_moments() {
     assert!(moments.converged || moments.iterations == 12);
     // Without the occluder the point-based law starts normally.
     let points_regular = run(Method::Points, false);
-    assert_ne!(points_regular.category, "corner count mismatch", "{points_regular:?}");
+    assert_ne!(
+        points_regular.category, "corner count mismatch",
+        "{points_regular:?}"
+    );
     assert!(points_regular.iterations > 0);
 }
 
@@ -91,7 +107,7 @@ fn a_study_is_deterministic_for_a_seed() {
         accurate_rotation_deg: 1.0,
     };
     let shapes = config.shapes.clone();
-    let runner = SimRunner::new(&shapes, BackendKind::Cpu, Some(10)).unwrap();
+    let runner = SimRunner::new(&shapes, BackendKind::Cpu, Some(10), Some(6.0)).unwrap();
     let a = run_study(&config, &runner, "test", &|| {}).unwrap();
     let b = run_study(&config, &runner, "test", &|| {}).unwrap();
     let (ja, jb) = (
@@ -104,7 +120,10 @@ fn a_study_is_deterministic_for_a_seed() {
     // Every run really ran the loop (or says why it could not).
     for t in &a.trials {
         for o in &t.outcomes {
-            assert!(o.outcome.iterations > 0 || !o.outcome.reason.is_empty(), "{o:?}");
+            assert!(
+                o.outcome.iterations > 0 || !o.outcome.reason.is_empty(),
+                "{o:?}"
+            );
         }
     }
     // Another seed gives other starts.

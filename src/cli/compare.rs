@@ -26,6 +26,11 @@ pub struct Args {
     /// Overrides the scenario's iteration cap.
     #[arg(long)]
     pub max_iterations: Option<u32>,
+    /// Douglas-Peucker tolerance of the point-based method's corner detector (px), overriding the
+    /// scenarios' `control.corner_tolerance_px`: the front end's closing (r = 10) chamfers every
+    /// corner of the mask by about 10 px, which a 3 px tolerance sees as two corners.
+    #[arg(long, default_value_t = 6.0)]
+    pub corner_tolerance: f64,
 }
 
 /// Runs `ibvs compare`.
@@ -44,8 +49,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(n) = args.max_iterations {
         command += &format!(" --max-iterations {n}");
     }
+    command += &format!(" --corner-tolerance {}", args.corner_tolerance);
     let out = OutputDir::create(&args.out)?;
-    let bench = SimOcclusion::new(&args.scenario, args.backend, args.max_iterations)?;
+    let bench = SimOcclusion::new(
+        &args.scenario,
+        args.backend,
+        args.max_iterations,
+        Some(args.corner_tolerance),
+    )?;
     let report = compare(&bench, &methods, &command).context("running the comparison")?;
     out.write_json("compare.json", &report)?;
     out.write("compare.md", &render_markdown(&report))?;

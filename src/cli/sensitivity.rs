@@ -1,8 +1,8 @@
 //! `ibvs sensitivity`: sensitivity of rotation features to tilt (thesis Table 3-1).
 
 use anyhow::Context;
-use ibvs::study::sensitivity::{SensitivityConfig, measure, render_markdown};
 use ibvs::study::OutputDir;
+use ibvs::study::sensitivity::{SensitivityConfig, measure, render_markdown};
 use std::path::PathBuf;
 
 /// Arguments of `ibvs sensitivity`.

@@ -33,6 +33,11 @@ pub struct Args {
     /// Overrides the scenarios' iteration cap.
     #[arg(long)]
     pub max_iterations: Option<u32>,
+    /// Douglas-Peucker tolerance of the point-based method's corner detector (px), overriding the
+    /// scenarios' `control.corner_tolerance_px`: the front end's closing (r = 10) chamfers every
+    /// corner of the mask by about 10 px, which a 3 px tolerance sees as two corners.
+    #[arg(long, default_value_t = 6.0)]
+    pub corner_tolerance: f64,
 }
 
 /// Parses a comma-separated method list.
@@ -44,7 +49,9 @@ pub fn parse_methods(s: &str) -> anyhow::Result<Vec<Method>> {
             "thesis" => Ok(Method::Thesis),
             "tahri" => Ok(Method::Tahri),
             "points" => Ok(Method::Points),
-            other => anyhow::bail!("--methods: unknown method `{other}` (known: thesis, tahri, points)"),
+            other => {
+                anyhow::bail!("--methods: unknown method `{other}` (known: thesis, tahri, points)")
+            }
         })
         .collect()
 }
@@ -76,15 +83,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.trials,
         args.seed,
         args.out.display(),
-        config.methods.iter().map(|m| m.name()).collect::<Vec<_>>().join(","),
+        config
+            .methods
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(","),
         shapes.join(","),
         format!("{:?}", args.backend).to_lowercase()
     );
     if let Some(n) = args.max_iterations {
         command += &format!(" --max-iterations {n}");
     }
+    command += &format!(" --corner-tolerance {}", args.corner_tolerance);
     let out = OutputDir::create(&args.out)?;
-    let runner = SimRunner::new(&shapes, args.backend, args.max_iterations)?;
+    let runner = SimRunner::new(
+        &shapes,
+        args.backend,
+        args.max_iterations,
+        Some(args.corner_tolerance),
+    )?;
     let runs = (config.trials * config.methods.len()) as u64;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(runs);
@@ -98,7 +116,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         indicatif::ProgressBar::hidden()
     };
     let t0 = std::time::Instant::now();
-    let report = run_study(&config, &runner, &command, &|| bar.inc(1)).context("running the study")?;
+    let report =
+        run_study(&config, &runner, &command, &|| bar.inc(1)).context("running the study")?;
     bar.finish_and_clear();
     write_report(&report, &out)?;
     let dest = out.commit()?;

@@ -222,7 +222,8 @@ pub fn render_markdown(r: &CompareReport) -> String {
             o.reason.clone(),
             o.iterations.to_string(),
             sig(o.sim_time_s, 3),
-            o.final_translation_m.map_or("-".into(), |t| sig(t * 1e3, 3)),
+            o.final_translation_m
+                .map_or("-".into(), |t| sig(t * 1e3, 3)),
             o.final_rotation_deg.map_or("-".into(), |d| sig(d, 3)),
         ]);
     }
@@ -245,7 +246,10 @@ mod tests {
             moments: [0.0; 6],
         };
         let e = corner_errors(&c, &d).unwrap_err();
-        assert!(e.contains("5 corners") && e.contains("4 were taught"), "{e}");
+        assert!(
+            e.contains("5 corners") && e.contains("4 were taught"),
+            "{e}"
+        );
         let c4 = View {
             corners: Ok(vec![[1.0, 2.0]; 4]),
             moments: [0.0; 6],

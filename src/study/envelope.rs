@@ -100,7 +100,11 @@ impl Envelope {
             return Err(bad("max_tilt_deg", self.max_tilt_deg, "must be in [0, 80]"));
         }
         if !(0.0..=180.0).contains(&self.max_roll_deg) {
-            return Err(bad("max_roll_deg", self.max_roll_deg, "must be in [0, 180]"));
+            return Err(bad(
+                "max_roll_deg",
+                self.max_roll_deg,
+                "must be in [0, 180]",
+            ));
         }
         if !(self.min_visible > 0.0 && self.min_visible <= 1.0) {
             return Err(bad("min_visible", self.min_visible, "must be in (0, 1]"));
@@ -238,7 +242,10 @@ pub fn project_outline(
     for p in &scene.outline {
         let pc = inv * Point3::new(p[0], p[1], 0.0);
         if pc.z <= 1e-6 {
-            return Err(format!("outline point at depth {:.4} m, behind the camera", pc.z));
+            return Err(format!(
+                "outline point at depth {:.4} m, behind the camera",
+                pc.z
+            ));
         }
         out.push([
             scene.u0 + scene.focal * pc.x / pc.z,
@@ -271,7 +278,13 @@ pub fn clip_to_box(p: &[[f64; 2]], x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<[f
         if poly.is_empty() {
             break;
         }
-        let inside = |q: &[f64; 2]| if keep_ge { q[axis] >= bound } else { q[axis] <= bound };
+        let inside = |q: &[f64; 2]| {
+            if keep_ge {
+                q[axis] >= bound
+            } else {
+                q[axis] <= bound
+            }
+        };
         let mut next = Vec::with_capacity(poly.len() + 4);
         for i in 0..poly.len() {
             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
@@ -313,7 +326,12 @@ mod tests {
             focal: 1000.0,
             u0: 319.5,
             v0: 239.5,
-            outline: vec![[-0.05, -0.025], [0.05, -0.025], [0.05, 0.025], [-0.05, 0.025]],
+            outline: vec![
+                [-0.05, -0.025],
+                [0.05, -0.025],
+                [0.05, 0.025],
+                [-0.05, 0.025],
+            ],
             taught_distance: 0.5,
         }
     }
@@ -396,6 +414,9 @@ mod tests {
             .sample(&scene(), 1, 9, "star", |_| Err("unreachable".into()))
             .unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("trial 9") && msg.contains("star") && msg.contains("unreachable"), "{msg}");
+        assert!(
+            msg.contains("trial 9") && msg.contains("star") && msg.contains("unreachable"),
+            "{msg}"
+        );
     }
 }

@@ -36,7 +36,10 @@ impl Table {
             self.header.iter().map(|_| "---|").collect::<String>()
         );
         for r in &self.rows {
-            out += &format!("| {} |\n", r.iter().map(esc).collect::<Vec<_>>().join(" | "));
+            out += &format!(
+                "| {} |\n",
+                r.iter().map(esc).collect::<Vec<_>>().join(" | ")
+            );
         }
         out
     }
@@ -72,7 +75,10 @@ mod tests {
         let mut t = Table::new(&["a", "b"]);
         t.row(vec!["1".into(), "x|y".into()]);
         t.row(vec!["2".into()]);
-        assert_eq!(t.render(), "| a | b |\n|---|---|\n| 1 | x\\|y |\n| 2 |  |\n");
+        assert_eq!(
+            t.render(),
+            "| a | b |\n|---|---|\n| 1 | x\\|y |\n| 2 |  |\n"
+        );
     }
 
     #[test]

@@ -188,9 +188,12 @@ pub fn run_study(
         .into_par_iter()
         .map(|i| {
             let shape = &config.shapes[i % config.shapes.len()];
-            let (start, setup) = config.envelope.sample(&scenes[shape], config.seed, i, shape, |s| {
-                runner.admit(shape, s)
-            })?;
+            let (start, setup) =
+                config
+                    .envelope
+                    .sample(&scenes[shape], config.seed, i, shape, |s| {
+                        runner.admit(shape, s)
+                    })?;
             Ok((i, shape.clone(), start, setup))
         })
         .collect::<Result<_, StudyError>>()?;
@@ -355,11 +358,18 @@ pub fn render_markdown(r: &StudyReport) -> String {
     for s in &r.summary {
         let q3 = |q: &Option<Quantiles>| {
             q.map_or("-".into(), |q| {
-                format!("{} / {} / {}", sig(q.median, 3), sig(q.p90, 3), sig(q.max, 3))
+                format!(
+                    "{} / {} / {}",
+                    sig(q.median, 3),
+                    sig(q.p90, 3),
+                    sig(q.max, 3)
+                )
             })
         };
         let q2 = |q: &Option<Quantiles>| {
-            q.map_or("-".into(), |q| format!("{} / {}", sig(q.median, 3), sig(q.p90, 3)))
+            q.map_or("-".into(), |q| {
+                format!("{} / {}", sig(q.median, 3), sig(q.p90, 3))
+            })
         };
         t.row(vec![
             s.method.name().into(),
@@ -383,7 +393,12 @@ pub fn render_markdown(r: &StudyReport) -> String {
     for s in &r.summary {
         let q = |q: &Option<Quantiles>| {
             q.map_or("-".into(), |q| {
-                format!("{} / {} / {}", sig(q.median, 3), sig(q.p90, 3), sig(q.max, 3))
+                format!(
+                    "{} / {} / {}",
+                    sig(q.median, 3),
+                    sig(q.p90, 3),
+                    sig(q.max, 3)
+                )
             })
         };
         t.row(vec![
@@ -519,7 +534,12 @@ mod tests {
             let converged = start.tilt_deg < limit;
             Outcome {
                 converged,
-                category: if converged { "converged" } else { "iteration cap" }.into(),
+                category: if converged {
+                    "converged"
+                } else {
+                    "iteration cap"
+                }
+                .into(),
                 reason: String::new(),
                 iterations: (start.tilt_deg * 10.0) as u32 + (seed % 3) as u32,
                 sim_time_s: start.tilt_deg,
@@ -552,7 +572,12 @@ mod tests {
             assert_eq!(s.trials, if s.shape == "all" { 12 } else { 6 });
         }
         // Points converge only below 10 deg of tilt, the thesis law below 30: never more often.
-        let rate = |m| r.summary.iter().find(|s| s.method == m && s.shape == "all").unwrap();
+        let rate = |m| {
+            r.summary
+                .iter()
+                .find(|s| s.method == m && s.shape == "all")
+                .unwrap()
+        };
         assert!(rate(Method::Points).converged <= rate(Method::Thesis).converged);
     }
 
@@ -560,9 +585,19 @@ mod tests {
     fn bad_parameters_name_the_option() {
         let mut c = config();
         c.trials = 0;
-        assert!(run_study(&c, &Toy, "", &|| {}).unwrap_err().to_string().contains("--trials"));
+        assert!(
+            run_study(&c, &Toy, "", &|| {})
+                .unwrap_err()
+                .to_string()
+                .contains("--trials")
+        );
         let mut c = config();
         c.methods = vec![Method::Tahri, Method::Tahri];
-        assert!(run_study(&c, &Toy, "", &|| {}).unwrap_err().to_string().contains("--methods"));
+        assert!(
+            run_study(&c, &Toy, "", &|| {})
+                .unwrap_err()
+                .to_string()
+                .contains("--methods")
+        );
     }
 }

@@ -106,7 +106,10 @@ mod tests {
         out.write("a.txt", "hello").unwrap();
         assert!(!dest.exists(), "nothing visible before the commit");
         out.commit().unwrap();
-        assert_eq!(std::fs::read_to_string(dest.join("a.txt")).unwrap(), "hello");
+        assert_eq!(
+            std::fs::read_to_string(dest.join("a.txt")).unwrap(),
+            "hello"
+        );
         let again = OutputDir::create(&dest);
         assert!(matches!(again, Err(StudyError::Output { .. })));
     }

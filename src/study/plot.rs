@@ -198,7 +198,10 @@ pub fn bars(
             let left = f64::from(f.x0) + g as f64 * gw + 0.1 * gw + k as f64 * bw;
             let top = f.py((v - y_min) / (y_max - y_min));
             root.draw(&Rectangle::new(
-                [(left.round() as i32 + 1, top), ((left + bw).round() as i32 - 1, f.y1)],
+                [
+                    (left.round() as i32 + 1, top),
+                    ((left + bw).round() as i32 - 1, f.y1),
+                ],
                 c.filled(),
             ))
             .map_err(|e| plot_error(path, e))?;
@@ -217,12 +220,17 @@ pub fn cdf(path: &Path, series: &[Series], log_x: bool) -> Result<(), StudyError
         .collect();
     let (mut lo, mut hi) = finite
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         (lo, hi) = if log_x { (1.0, 10.0) } else { (0.0, 1.0) };
     }
     let map: Box<dyn Fn(f64) -> f64> = if log_x {
-        let (l, h) = (lo.log10().floor(), hi.log10().ceil().max(lo.log10().floor() + 1.0));
+        let (l, h) = (
+            lo.log10().floor(),
+            hi.log10().ceil().max(lo.log10().floor() + 1.0),
+        );
         (lo, hi) = (10f64.powf(l), 10f64.powf(h));
         Box::new(move |v: f64| (v.log10() - l) / (h - l))
     } else {
@@ -235,9 +243,14 @@ pub fn cdf(path: &Path, series: &[Series], log_x: bool) -> Result<(), StudyError
     };
     let x_ticks: Vec<(f64, String)> = if log_x {
         let (a, b) = (lo.log10().round() as i32, hi.log10().round() as i32);
-        (a..=b).map(|k| (map(10f64.powi(k)), tick_label(10f64.powi(k)))).collect()
+        (a..=b)
+            .map(|k| (map(10f64.powi(k)), tick_label(10f64.powi(k))))
+            .collect()
     } else {
-        linear_ticks(lo, hi).into_iter().map(|v| (map(v), tick_label(v))).collect()
+        linear_ticks(lo, hi)
+            .into_iter()
+            .map(|v| (map(v), tick_label(v)))
+            .collect()
     };
     let root = BitMapBackend::new(path, (W, H)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
@@ -271,7 +284,10 @@ mod tests {
 
     #[test]
     fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(linear_ticks(0.0, 1.0), vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]);
+        assert_eq!(
+            linear_ticks(0.0, 1.0),
+            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
+        );
         assert_eq!(tick_label(0.25), "0.25");
         assert_eq!(tick_label(1e-4), "1e-4");
         assert_eq!(tick_label(300.0), "300");
@@ -281,8 +297,14 @@ mod tests {
     fn plots_render_without_fonts() {
         let dir = tempfile::tempdir().unwrap();
         let s = vec![
-            Series { colour: (255, 0, 0), values: vec![0.5, 1.0, f64::INFINITY] },
-            Series { colour: (0, 0, 255), values: vec![0.02, 3.0] },
+            Series {
+                colour: (255, 0, 0),
+                values: vec![0.5, 1.0, f64::INFINITY],
+            },
+            Series {
+                colour: (0, 0, 255),
+                values: vec![0.02, 3.0],
+            },
         ];
         bars(&dir.path().join("b.png"), 3, &s, 0.0, 1.0).unwrap();
         cdf(&dir.path().join("c.png"), &s, true).unwrap();

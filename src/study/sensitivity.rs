@@ -366,9 +366,7 @@ pub fn check_pattern(rows: &[Row]) -> Pattern {
         let e = axis_errors(rows, axis);
         e.iter().any(|a| {
             e.iter().any(|b| {
-                (a.0 + b.0).abs() < 1e-9
-                    && a.0 > 0.0
-                    && (a.3 * b.3 < 0.0 || a.4 * b.4 < 0.0)
+                (a.0 + b.0).abs() < 1e-9 && a.0 > 0.0 && (a.3 * b.3 < 0.0 || a.4 * b.4 < 0.0)
             })
         })
     };
@@ -413,7 +411,11 @@ pub fn render_markdown(r: &SensitivityReport) -> String {
             Axis::X => format!("about x, {} deg", row.angle_deg),
             Axis::Y => format!("about y, {} deg", row.angle_deg),
         };
-        let th = |f: fn(&Features4) -> f64| row.thesis_errors.as_ref().map_or("-".into(), |t| sig(f(t), 4));
+        let th = |f: fn(&Features4) -> f64| {
+            row.thesis_errors
+                .as_ref()
+                .map_or("-".into(), |t| sig(f(t), 4))
+        };
         t.row(vec![
             label,
             sig(row.errors.sx, 4),
@@ -443,8 +445,14 @@ pub fn render_markdown(r: &SensitivityReport) -> String {
         "- `sx` follows rotation about x (sign flips with the angle's sign, |e_sy| <= 0.1 |e_sx|): {}\n",
         yn(p.sx_follows_x)
     );
-    md += &format!("- `sy` follows rotation about y (the same with x and y swapped): {}\n", yn(p.sy_follows_y));
-    md += &format!("- the error magnitude grows with the angle: {}\n", yn(p.magnitude_grows));
+    md += &format!(
+        "- `sy` follows rotation about y (the same with x and y swapped): {}\n",
+        yn(p.sy_follows_y)
+    );
+    md += &format!(
+        "- the error magnitude grows with the angle: {}\n",
+        yn(p.magnitude_grows)
+    );
     md += &format!(
         "- positive rotations give positive errors, as in the thesis' table: {}\n",
         yn(p.signs_match_thesis)

@@ -1,10 +1,10 @@
 //! The studies on the closed-loop simulator: [`SimRunner`] runs Monte-Carlo trials from the
 //! built-in scenario of each shape, [`SimOcclusion`] is the occlusion comparison's bench.
 
+use super::StudyError;
 use super::compare::{OcclusionBench, View};
 use super::envelope::{Scene, Start};
 use super::montecarlo::{Outcome, TrialRunner};
-use super::StudyError;
 use crate::backend::{self, BackendKind};
 use crate::control::{Method, corners::detect_corners};
 use crate::features::ThesisFeatures;
@@ -18,10 +18,25 @@ use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 
 /// The study's shapes and the built-in scenario each comes from.
-pub const SHAPES: &[(&str, &str)] = &[("rectangle", "task1"), ("star", "task3"), ("datecore", "task4")];
+pub const SHAPES: &[(&str, &str)] = &[
+    ("rectangle", "task1"),
+    ("star", "task3"),
+    ("datecore", "task4"),
+];
 
 fn sim_error(what: &str, e: impl std::fmt::Display) -> StudyError {
     StudyError::Measurement(format!("{what}: {e}"))
+}
+
+fn check_tolerance(t: Option<f64>) -> Result<(), StudyError> {
+    match t {
+        Some(t) if !(t.is_finite() && t > 0.0) => Err(StudyError::Parameter {
+            key: "--corner-tolerance".into(),
+            value: t.to_string(),
+            reason: "must be finite and > 0 (px)".into(),
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// A shape's scenario, robot and taught configuration, loaded once.
@@ -62,7 +77,13 @@ impl Prepared {
     fn joints_deg(&self, q: &[f64]) -> Vec<f64> {
         q.iter()
             .zip(self.chain.joints())
-            .map(|(x, j)| if j.kind.is_rotational() { x.to_degrees() } else { *x })
+            .map(|(x, j)| {
+                if j.kind.is_rotational() {
+                    x.to_degrees()
+                } else {
+                    *x
+                }
+            })
             .collect()
     }
 }
@@ -120,17 +141,21 @@ fn outcome(r: Result<RunResult, String>) -> Outcome {
 /// Monte-Carlo trials on the simulator.
 pub struct SimRunner {
     shapes: BTreeMap<String, Prepared>,
+    corner_tolerance: Option<f64>,
     backend: BackendKind,
     max_iterations: Option<u32>,
 }
 
 impl SimRunner {
-    /// Loads the scenarios of the named shapes (see [`SHAPES`]).
+    /// Loads the scenarios of the named shapes (see [`SHAPES`]). `corner_tolerance` overrides
+    /// the scenarios' `control.corner_tolerance_px` (px) for the point-based method.
     pub fn new(
         shapes: &[String],
         backend: BackendKind,
         max_iterations: Option<u32>,
+        corner_tolerance: Option<f64>,
     ) -> Result<Self, StudyError> {
+        check_tolerance(corner_tolerance)?;
         let mut map = BTreeMap::new();
         for s in shapes {
             let Some((_, scenario)) = SHAPES.iter().find(|(n, _)| n == s) else {
@@ -139,7 +164,11 @@ impl SimRunner {
                     value: s.clone(),
                     reason: format!(
                         "unknown shape; known: {}",
-                        SHAPES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                        SHAPES
+                            .iter()
+                            .map(|(n, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 });
             };
@@ -147,6 +176,7 @@ impl SimRunner {
         }
         Ok(Self {
             shapes: map,
+            corner_tolerance,
             backend,
             max_iterations,
         })
@@ -189,11 +219,21 @@ impl TrialRunner for SimRunner {
         Ok(sol.q.iter().copied().collect())
     }
 
-    fn run(&self, shape: &str, method: Method, _start: &Start, setup: &[f64], seed: u64) -> Outcome {
+    fn run(
+        &self,
+        shape: &str,
+        method: Method,
+        _start: &Start,
+        setup: &[f64],
+        seed: u64,
+    ) -> Outcome {
         let r = (|| -> Result<RunResult, String> {
             let p = self.get(shape).map_err(|e| e.to_string())?;
             let mut sc = p.sc.clone();
             sc.control.method = method;
+            if let Some(t) = self.corner_tolerance {
+                sc.control.corner_tolerance_px = t;
+            }
             sc.initial = InitialSpec {
                 joints_deg: Some(p.joints_deg(setup)),
                 camera: None,
@@ -207,7 +247,8 @@ impl TrialRunner for SimRunner {
                 max_iterations: self.max_iterations,
                 skip_frames: true,
             };
-            simulate(&sc, &p.source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+            simulate(&sc, &p.source, ex.as_mut(), &opts, &mut |_, _, _| {})
+                .map_err(|e| e.to_string())
         })();
         outcome(r)
     }
@@ -216,6 +257,7 @@ impl TrialRunner for SimRunner {
 /// The occlusion comparison on a scenario with an occluder (the built-in `occlusion`).
 pub struct SimOcclusion {
     sc: Scenario,
+    corner_tolerance: Option<f64>,
     source: Source,
     backend: BackendKind,
     max_iterations: Option<u32>,
@@ -223,11 +265,14 @@ pub struct SimOcclusion {
 
 impl SimOcclusion {
     /// Loads the scenario (a built-in name or a file); it must have an occluder.
+    /// `corner_tolerance` overrides the scenario's `control.corner_tolerance_px` (px).
     pub fn new(
         scenario: &str,
         backend: BackendKind,
         max_iterations: Option<u32>,
+        corner_tolerance: Option<f64>,
     ) -> Result<Self, StudyError> {
+        check_tolerance(corner_tolerance)?;
         let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
         if sc.occluder.is_none() {
             return Err(StudyError::Parameter {
@@ -238,15 +283,22 @@ impl SimOcclusion {
         }
         Ok(Self {
             sc,
+            corner_tolerance,
             source,
             backend,
             max_iterations,
         })
     }
 
+    fn tolerance(&self) -> f64 {
+        self.corner_tolerance
+            .unwrap_or(self.sc.control.corner_tolerance_px)
+    }
+
     fn variant(&self, method: Method, occluded: bool) -> Scenario {
         let mut sc = self.sc.clone();
         sc.control.method = method;
+        sc.control.corner_tolerance_px = self.tolerance();
         if !occluded {
             sc.occluder = None;
         }
@@ -270,7 +322,9 @@ impl SimOcclusion {
                 .iter()
                 .find(|(n, _)| n == name)
                 .map(|(_, f)| f.clone())
-                .ok_or_else(|| StudyError::Measurement(format!("the simulator kept no {name} frame")))
+                .ok_or_else(|| {
+                    StudyError::Measurement(format!("the simulator kept no {name} frame"))
+                })
         };
         Ok((find("taught")?, find("initial")?))
     }
@@ -287,7 +341,7 @@ impl SimOcclusion {
         );
         let raw = RawMoments::of_mask(&stages.mask);
         let f = ThesisFeatures::from_raw(&raw, u0, v0).map_err(|e| sim_error("features", e))?;
-        let c = detect_corners(&stages.mask, self.sc.control.corner_tolerance_px);
+        let c = detect_corners(&stages.mask, self.tolerance());
         let corners = if c.is_empty() {
             Err("no corners found".into())
         } else {
@@ -323,7 +377,8 @@ impl OcclusionBench for SimOcclusion {
                 max_iterations: self.max_iterations,
                 skip_frames: true,
             };
-            simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+            simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {})
+                .map_err(|e| e.to_string())
         })();
         outcome(r)
     }

@@ -54,7 +54,10 @@ mod tests {
     #[test]
     fn quantiles_interpolate_between_order_statistics() {
         let q = Quantiles::of(&[4.0, 1.0, 3.0, 2.0, 5.0]).unwrap();
-        assert_eq!((q.n, q.min, q.median, q.max, q.mean), (5, 1.0, 3.0, 5.0, 3.0));
+        assert_eq!(
+            (q.n, q.min, q.median, q.max, q.mean),
+            (5, 1.0, 3.0, 5.0, 3.0)
+        );
         // h = 4 * 0.9 = 3.6 -> 4 + 0.6 * (5 - 4).
         assert!((q.p90 - 4.6).abs() < 1e-12);
         assert_eq!(Quantiles::of(&[]), None);
