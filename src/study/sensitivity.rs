@@ -160,7 +160,7 @@ pub fn chaumette_p(mu: &CentralMoments) -> Result<(f64, f64), StudyError> {
     let (mu20, mu02, mu11) = (mu.get(2, 0), mu.get(0, 2), mu.get(1, 1));
     let (mu30, mu03, mu21, mu12) = (mu.get(3, 0), mu.get(0, 3), mu.get(2, 1), mu.get(1, 2));
     let i3 = mu20 + mu02;
-    if !(i3 > 0.0) {
+    if i3.is_nan() || i3 <= 0.0 {
         return Err(StudyError::Measurement(
             "Px, Py are undefined: mu20 + mu02 = 0".into(),
         ));
@@ -190,7 +190,7 @@ impl SensitivityConfig {
         if self.width == 0 || self.height == 0 {
             return Err(bad("width/height", 0.0, "the image must not be empty"));
         }
-        if let Some(a) = self.angles_deg.iter().find(|a| !(a.abs() < 80.0)) {
+        if let Some(a) = self.angles_deg.iter().find(|a| a.is_nan() || a.abs() >= 80.0) {
             return Err(bad("angles_deg", *a, "must be within +-80 deg"));
         }
         Ok(())
