@@ -1,6 +1,6 @@
 //! `ibvs features`: prints the moments and features of an image.
 
-use super::preprocess::FrontEndArgs;
+use super::preprocess::{FrontEndArgs, print_notice};
 use anyhow::Context;
 use ibvs::features::{
     NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference, ThesisFeatures,
@@ -14,11 +14,12 @@ use std::path::PathBuf;
 pub struct Args {
     /// The input frame, or with `--binary` an object mask.
     pub image: PathBuf,
-    /// IMAGE is already an object mask (any nonzero pixel is object): skip the front end.
+    /// IMAGE is already an object mask (any nonzero pixel is object): skip the front end (its
+    /// options and `--backend` are then unused).
     #[arg(long)]
     pub binary: bool,
     /// Principal point in pixels (default: the image centre ((W-1)/2, (H-1)/2)).
-    #[arg(long, value_name = "U0,V0", value_parser = parse_point)]
+    #[arg(long, value_name = "U0,V0", value_parser = parse_point, allow_hyphen_values = true)]
     pub principal: Option<(f64, f64)>,
     /// Print one JSON object instead of a short summary.
     #[arg(long)]
@@ -92,6 +93,8 @@ pub struct Measurement {
     pub central: CentralMoments,
     /// Principal point `(u0, v0)` in pixels.
     pub principal: (f64, f64),
+    /// The backend's notice, printed once on stderr when the command succeeds.
+    pub notice: Option<String>,
 }
 
 /// Runs `ibvs features`.
@@ -103,21 +106,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         print!("{}", summary(&args, &m, &out));
     }
+    print_notice(m.notice.as_deref());
     Ok(())
 }
 
 /// Reads IMAGE and runs the front end (or reads the mask with `--binary`).
 pub fn measure(args: &Args) -> anyhow::Result<Measurement> {
     let name = args.image.display().to_string();
-    let (width, height, threshold, moments) = if args.binary {
+    let (width, height, threshold, moments, notice) = if args.binary {
         let mask = vision::load_mask(&args.image)?;
         let moments = RawMoments::of_mask(&mask);
-        (mask.width(), mask.height(), None, moments)
+        (mask.width(), mask.height(), None, moments, None)
     } else {
         let frame = vision::load_gray(&args.image)?;
-        let mut extractor = args.front_end.open_backend()?;
-        let r = extractor.extract(&frame).with_context(|| name.clone())?;
-        (frame.width(), frame.height(), Some(r.threshold), r.moments)
+        let mut opened = args.front_end.open_backend()?;
+        let r = opened
+            .extractor
+            .extract(&frame)
+            .with_context(|| name.clone())?;
+        let size = (frame.width(), frame.height());
+        (size.0, size.1, Some(r.threshold), r.moments, opened.notice)
     };
     let central = moments.central().with_context(|| name.clone())?;
     let principal = args.principal.unwrap_or((
@@ -131,6 +139,7 @@ pub fn measure(args: &Args) -> anyhow::Result<Measurement> {
         moments,
         central,
         principal,
+        notice,
     })
 }
 

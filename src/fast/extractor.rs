@@ -4,11 +4,11 @@
 use super::closing::{DiskMorph, Max, Min};
 use super::gain::{SumHistogram, gain_table, pixel_sum};
 use super::mask::BitMask;
-use super::moments::moments_of_bits;
+use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
 use super::speckle::BitDiskMorph;
 use crate::vision::{
-    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, otsu_threshold,
+    FeatureExtractor, FrameResult, GainTable, MAX_SIDE, Params, Stages, VisionError, otsu_threshold,
 };
 use image::GrayImage;
 
@@ -52,6 +52,7 @@ struct Buffers {
     binary: BitMask,
     eroded: BitMask,
     mask: BitMask,
+    power_sums: PowerSumTable,
 }
 
 impl Buffers {
@@ -68,6 +69,7 @@ impl Buffers {
             binary: BitMask::new(width, height),
             eroded: BitMask::new(width, height),
             mask: BitMask::new(width, height),
+            power_sums: PowerSumTable::new(width),
         }
     }
 }
@@ -189,6 +191,13 @@ impl FastExtractor {
         if width == 0 || height == 0 {
             return Err(VisionError::EmptyImage { width, height });
         }
+        if width > MAX_SIDE || height > MAX_SIDE {
+            return Err(VisionError::TooLarge {
+                width,
+                height,
+                max: MAX_SIDE,
+            });
+        }
         if px.len() != expected {
             return Err(VisionError::SizeMismatch {
                 width,
@@ -219,7 +228,7 @@ impl FastExtractor {
         Ok(FrameResult {
             sum: out.gain.sum,
             threshold: out.threshold,
-            moments: moments_of_bits(&b.mask),
+            moments: b.power_sums.moments(&b.mask),
         })
     }
 }

@@ -48,6 +48,9 @@ pub enum VisionError {
         /// Bytes given.
         got: usize,
     },
+    /// The backend (e.g. the GPU device) failed while processing the frame.
+    #[error("the backend failed: {0}")]
+    Backend(String),
 }
 
 /// Why an image file could not be read as a gray frame. Every message names the file.
@@ -92,11 +95,11 @@ pub enum LoadError {
         reason: String,
     },
     /// The image decodes but cannot be processed (no pixels, too large).
-    #[error("{path}: {source}")]
+    #[error("{path}: {problem}")]
     Frame {
         /// The file.
         path: String,
         /// Why the frame is unusable.
-        source: VisionError,
+        problem: VisionError,
     },
 }
