@@ -1,16 +1,29 @@
 //! The closed-loop simulator end to end: every built-in scenario converges through the real
 //! front end, bad scenario files give one clear error, a lost target stops the loop safely.
 
+use ibvs::backend::{self, BackendKind};
 use ibvs::sim::output::write_run;
 use ibvs::sim::run::{RunResult, StopKind};
 use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
-use ibvs::vision::ReferenceExtractor;
 use std::path::Path;
 
+/// The CPU front end (`--backend cpu`), bit-exact with the reference.
+fn extractor(sc: &Scenario) -> Box<dyn ibvs::vision::FeatureExtractor> {
+    backend::open(BackendKind::Cpu, sc.vision)
+        .unwrap()
+        .extractor
+}
+
 fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResult {
-    let mut ex = ReferenceExtractor { params: sc.vision };
-    simulate(sc, source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
-        .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+    let mut ex = extractor(sc);
+    simulate(
+        sc,
+        source,
+        ex.as_mut(),
+        &RunOptions::default(),
+        &mut |_, _, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
 }
 
 /// Thesis ch. 5 acceptance: every built-in scenario converges within 5 mm and 1 degree of the
@@ -48,7 +61,10 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
             pe.translation_m * 1e3,
             pe.rotation_deg
         );
-        if !r.converged || order != vec![2, 3, 4] || pe.translation_m > 5e-3 || pe.rotation_deg > 1.0
+        if !r.converged
+            || order != vec![2, 3, 4]
+            || pe.translation_m > 5e-3
+            || pe.rotation_deg > 1.0
         {
             failures.push(format!("{name}: {} (stages {order:?})", r.reason.detail));
         }
@@ -68,7 +84,11 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
             assert!(out.join(f).is_file(), "{name}: {f} missing");
         }
         let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
-        assert_eq!(log.lines().count() as u32, r.iterations + 1, "{name}: one row per iteration");
+        assert_eq!(
+            log.lines().count() as u32,
+            r.iterations + 1,
+            "{name}: one row per iteration"
+        );
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
@@ -97,14 +117,17 @@ fn unknown_key_is_an_error_naming_file_and_key() {
     let e = Scenario::from_file(&p).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, SimError::Parse { .. }), "{msg}");
-    assert!(msg.contains("bad.toml") && msg.contains("step_size"), "{msg}");
+    assert!(
+        msg.contains("bad.toml") && msg.contains("step_size"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn out_of_range_values_are_errors_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     for (from, to, key) in [
-        ("dt = 0.04", "dt = -0.04", "sim.dt"),
+        ("dt = 0.1", "dt = -0.1", "sim.dt"),
         ("focal = 1081.0", "focal = 0.0", "camera.focal"),
         ("width = 0.06", "width = -0.06", "target.shape.width"),
         ("[control]\n", "[control]\nc1 = -5.0\n", "control.c1"),
@@ -114,7 +137,10 @@ fn out_of_range_values_are_errors_naming_the_key() {
         let p = write(dir.path(), "range.toml", &text);
         let e = Scenario::from_file(&p).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("range.toml") && msg.contains(key), "{key}: {msg}");
+        assert!(
+            msg.contains("range.toml") && msg.contains(key),
+            "{key}: {msg}"
+        );
     }
 }
 
@@ -126,10 +152,15 @@ fn missing_file_is_an_error_naming_it() {
     let text = task1_with(|t| t.replace("builtin:motoman_upj", "missing_robot.urdf"));
     let p = write(dir.path(), "robot.toml", &text);
     let (sc, source) = Scenario::from_file(&p).unwrap();
-    let mut ex = ReferenceExtractor { params: sc.vision };
-    let e = simulate(&sc, &source, &mut ex, &RunOptions::default(), &mut |_, _, _| {})
-        .err()
-        .expect("a missing URDF is an error");
+    let mut ex = extractor(&sc);
+    let e = simulate(
+        &sc,
+        &source,
+        ex.as_mut(),
+        &RunOptions::default(),
+        &mut |_, _, _| {},
+    )
+    .expect_err("a missing URDF is an error");
     assert!(e.to_string().contains("missing_robot.urdf"), "{e}");
 }
 
@@ -144,10 +175,65 @@ fn target_out_of_view_stops_safely_with_the_reason() {
     let r = run_scenario(&sc, &source);
     assert!(!r.converged);
     assert_eq!(r.reason.kind, StopKind::ObjectLost, "{}", r.reason.detail);
-    assert!(r.reason.detail.contains("object lost"), "{}", r.reason.detail);
+    assert!(
+        r.reason.detail.contains("object lost"),
+        "{}",
+        r.reason.detail
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("lost");
     write_run(&r, &out, false).unwrap();
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("object_lost"), "{summary}");
+}
+
+fn ibvs(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ibvs"))
+        .args(args)
+        .output()
+        .expect("the ibvs binary runs")
+}
+
+#[test]
+fn cli_lists_shows_and_runs_scenarios() {
+    let list = ibvs(&["scenarios"]);
+    assert!(list.status.success());
+    let text = String::from_utf8_lossy(&list.stdout);
+    for (name, _) in BUILTIN {
+        assert!(text.contains(name), "{name} not listed: {text}");
+    }
+    let show = ibvs(&["scenario", "show", "task3"]);
+    assert!(show.status.success());
+    let file =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/task3.toml"));
+    assert_eq!(String::from_utf8_lossy(&show.stdout), file.unwrap());
+
+    // A run cut short by the cap still writes its outputs, says where, and exits non-zero.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("short");
+    let o = out.to_str().unwrap();
+    let r = ibvs(&[
+        "run",
+        "task1",
+        "--out",
+        o,
+        "--backend",
+        "cpu",
+        "--max-iterations",
+        "3",
+    ]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stdout).contains("outputs written to"));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("iteration cap"));
+    assert!(out.join("summary.json").is_file());
+    // The folder now holds a run: a second run into it needs --overwrite.
+    let again = ibvs(&["run", "task1", "--out", o, "--max-iterations", "3"]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--overwrite"));
+
+    // An unknown scenario: one error naming it, no output folder.
+    let bad = dir.path().join("bad");
+    let e = ibvs(&["run", "no-such-scenario", "--out", bad.to_str().unwrap()]);
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("no-such-scenario"));
+    assert!(!bad.exists());
 }

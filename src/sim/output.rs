@@ -2,8 +2,8 @@
 //!
 //! [`write_run`] writes everything into a fresh temporary folder beside the destination and
 //! renames it into place at the end, so a failed write never leaves a half-written output.
-//! The plots use no text at all (plotters is built without fonts); their layout is fixed and
-//! documented in `docs/simulation.md`.
+//! The plots need no fonts (plotters is built without them): the only text, the panel labels, is
+//! drawn from a small built-in bitmap font; the layout is documented in `docs/simulation.md`.
 
 use super::SimError;
 use super::run::{LogRow, RunResult};
@@ -26,6 +26,9 @@ pub const FEATURE_COLOURS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(23, 190, 207),
 ];
+
+/// Panel labels of the six features (drawn with [`GLYPHS`]).
+const FEATURE_LABELS: [&str; 6] = ["xg", "yg", "a", "alpha", "sx", "sy"];
 
 /// Background tint of each stage (2, 3, 4) in the time plots.
 const STAGE_TINT: [RGBColor; 3] = [
@@ -53,7 +56,8 @@ pub fn write_run(result: &RunResult, out: &Path, overwrite: bool) -> Result<Path
         let is_empty = std::fs::read_dir(out)
             .map(|mut d| d.next().is_none())
             .unwrap_or(false);
-        if !is_empty && !(overwrite && out.join("summary.json").is_file()) {
+        let previous_run = overwrite && out.join("summary.json").is_file();
+        if !is_empty && !previous_run {
             return Err(io_err(
                 out,
                 "already exists and is not empty (pass --overwrite to replace a previous run)",
@@ -157,8 +161,18 @@ fn write_csv(log: &[LogRow], path: &Path) -> Result<(), SimError> {
             r.stage.to_string(),
         ];
         let deg = |i: usize, x: f64| if i == 3 { x.to_degrees() } else { x };
-        cells.extend(r.features.iter().enumerate().map(|(i, x)| format!("{}", deg(i, *x))));
-        cells.extend(r.errors.iter().enumerate().map(|(i, x)| format!("{}", deg(i, *x))));
+        cells.extend(
+            r.features
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{}", deg(i, *x))),
+        );
+        cells.extend(
+            r.errors
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{}", deg(i, *x))),
+        );
         cells.push(format!("{}", r.law_error_norm));
         cells.extend(r.twist.iter().map(|x| format!("{x}")));
         cells.extend(r.joints.iter().map(|x| format!("{x}")));
@@ -174,7 +188,10 @@ fn write_csv(log: &[LogRow], path: &Path) -> Result<(), SimError> {
     w.flush().map_err(|e| io_err(path, e))
 }
 
-fn plot_err<E: std::error::Error + Send + Sync>(path: &Path, e: DrawingAreaErrorKind<E>) -> SimError {
+fn plot_err<E: std::error::Error + Send + Sync>(
+    path: &Path,
+    e: DrawingAreaErrorKind<E>,
+) -> SimError {
     io_err(path, format!("plot: {e}"))
 }
 
@@ -200,7 +217,12 @@ fn time_panel(
 ) -> Result<(), String> {
     let t: Vec<f64> = result.log.iter().map(|r| r.time).collect();
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
-    let (lo, hi) = range_of(series.iter().flat_map(|(v, _)| v.iter().copied()).chain([0.0]));
+    let (lo, hi) = range_of(
+        series
+            .iter()
+            .flat_map(|(v, _)| v.iter().copied())
+            .chain([0.0]),
+    );
     let mut chart = ChartBuilder::on(area)
         .margin(6)
         .build_cartesian_2d(0f64..t1, lo..hi)
@@ -244,10 +266,60 @@ fn time_panel(
             .map_err(|e| e.to_string())?;
     }
     area.draw(&Rectangle::new(
-        [(0, 0), (area.dim_in_pixel().0 as i32 - 1, area.dim_in_pixel().1 as i32 - 1)],
+        [
+            (0, 0),
+            (
+                area.dim_in_pixel().0 as i32 - 1,
+                area.dim_in_pixel().1 as i32 - 1,
+            ),
+        ],
         BLACK,
     ))
     .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// A 5x7 bitmap font for the few panel labels (plotters is built without fonts): each glyph is
+/// seven rows of five bits, most significant bit on the left.
+#[rustfmt::skip]
+const GLYPHS: &[(char, [u8; 7])] = &[
+    ('a', [0b00000, 0b00000, 0b01110, 0b00001, 0b01111, 0b10001, 0b01111]),
+    ('g', [0b00000, 0b01111, 0b10001, 0b10001, 0b01111, 0b00001, 0b01110]),
+    ('h', [0b10000, 0b10000, 0b10110, 0b11001, 0b10001, 0b10001, 0b10001]),
+    ('l', [0b01100, 0b00100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110]),
+    ('p', [0b00000, 0b00000, 0b11110, 0b10001, 0b11110, 0b10000, 0b10000]),
+    ('s', [0b00000, 0b00000, 0b01111, 0b10000, 0b01110, 0b00001, 0b11110]),
+    ('v', [0b00000, 0b00000, 0b10001, 0b10001, 0b10001, 0b01010, 0b00100]),
+    ('w', [0b00000, 0b00000, 0b10001, 0b10001, 0b10101, 0b10101, 0b01010]),
+    ('x', [0b00000, 0b00000, 0b10001, 0b01010, 0b00100, 0b01010, 0b10001]),
+    ('y', [0b00000, 0b00000, 0b10001, 0b10001, 0b01111, 0b00001, 0b01110]),
+];
+
+/// Draws `text` (letters of [`GLYPHS`] only) near the top-left corner of a panel, 3 px per dot.
+fn draw_label(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    text: &str,
+    colour: RGBColor,
+) -> Result<(), String> {
+    const DOT: i32 = 3;
+    let (mut x, y) = (12, 10);
+    for ch in text.chars() {
+        if let Some((_, rows)) = GLYPHS.iter().find(|(c, _)| *c == ch) {
+            for (r, bits) in rows.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (0b10000 >> col) != 0 {
+                        let (px, py) = (x + col * DOT, y + r as i32 * DOT);
+                        area.draw(&Rectangle::new(
+                            [(px, py), (px + DOT, py + DOT)],
+                            colour.filled(),
+                        ))
+                        .map_err(|e| e.to_string())?;
+                    }
+                }
+            }
+        }
+        x += 6 * DOT;
+    }
     Ok(())
 }
 
@@ -260,6 +332,7 @@ fn plot_errors(result: &RunResult, path: &Path) -> Result<(), SimError> {
     for (i, panel) in panels.iter().enumerate() {
         let v: Vec<f64> = result.log.iter().map(|r| r.errors[i]).collect();
         time_panel(panel, result, &[(v, FEATURE_COLOURS[i])]).map_err(|e| io_err(path, e))?;
+        draw_label(panel, FEATURE_LABELS[i], FEATURE_COLOURS[i]).map_err(|e| io_err(path, e))?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -279,6 +352,7 @@ fn plot_velocity(result: &RunResult, path: &Path) -> Result<(), SimError> {
             })
             .collect();
         time_panel(panel, result, &series).map_err(|e| io_err(path, e))?;
+        draw_label(panel, ["v", "w"][p], BLACK).map_err(|e| io_err(path, e))?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -296,13 +370,22 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
         .build_cartesian_2d(-0.5..w - 0.5, -(h - 0.5)..0.5)
         .map_err(|e| plot_err(path, e))?;
     let (u0, v0) = result.principal;
-    let frame = [(-0.5, 0.5), (w - 0.5, 0.5), (w - 0.5, -(h - 0.5)), (-0.5, -(h - 0.5)), (-0.5, 0.5)];
+    let frame = [
+        (-0.5, 0.5),
+        (w - 0.5, 0.5),
+        (w - 0.5, -(h - 0.5)),
+        (-0.5, -(h - 0.5)),
+        (-0.5, 0.5),
+    ];
     chart
         .draw_series(std::iter::once(PathElement::new(frame.to_vec(), BLACK)))
         .map_err(|e| plot_err(path, e))?;
     for (a, b) in [((u0, 0.5), (u0, -(h - 0.5))), ((-0.5, -v0), (w - 0.5, -v0))] {
         chart
-            .draw_series(std::iter::once(PathElement::new(vec![a, b], RGBColor(200, 200, 200))))
+            .draw_series(std::iter::once(PathElement::new(
+                vec![a, b],
+                RGBColor(200, 200, 200),
+            )))
             .map_err(|e| plot_err(path, e))?;
     }
     for stage in 2..=4u8 {
@@ -313,7 +396,10 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
             .map(|r| (r.features[0] + u0, -(r.features[1] + v0)))
             .collect();
         chart
-            .draw_series(LineSeries::new(pts, FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2)))
+            .draw_series(LineSeries::new(
+                pts,
+                FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2),
+            ))
             .map_err(|e| plot_err(path, e))?;
     }
     if let Some(r) = result.log.first() {
@@ -327,7 +413,11 @@ fn plot_centroid(result: &RunResult, path: &Path) -> Result<(), SimError> {
     }
     let d = result.desired;
     chart
-        .draw_series(std::iter::once(Cross::new((d[0] + u0, -(d[1] + v0)), 8, BLACK.stroke_width(2))))
+        .draw_series(std::iter::once(Cross::new(
+            (d[0] + u0, -(d[1] + v0)),
+            8,
+            BLACK.stroke_width(2),
+        )))
         .map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -361,7 +451,10 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
         let (dim_w, dim_h) = half.dim_in_pixel();
         let scale = ((xh - xl) / f64::from(dim_w)).max((yh - yl) / f64::from(dim_h));
         let (xm, ym) = ((xl + xh) / 2.0, (yl + yh) / 2.0);
-        let (hw, hh) = (scale * f64::from(dim_w) / 2.0, scale * f64::from(dim_h) / 2.0);
+        let (hw, hh) = (
+            scale * f64::from(dim_w) / 2.0,
+            scale * f64::from(dim_h) / 2.0,
+        );
         let mut chart = ChartBuilder::on(half)
             .margin(10)
             .build_cartesian_2d(xm - hw..xm + hw, ym - hh..ym + hh)
@@ -371,14 +464,24 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
             outline.push(f);
         }
         chart
-            .draw_series(std::iter::once(PathElement::new(outline, RGBColor(120, 120, 120).stroke_width(2))))
+            .draw_series(std::iter::once(PathElement::new(
+                outline,
+                RGBColor(120, 120, 120).stroke_width(2),
+            )))
             .map_err(|e| plot_err(path, e))?;
         if k == 1 {
             let len = 0.1;
-            for (a, col) in [([len, 0.0, 0.0], FEATURE_COLOURS[0]), ([0.0, len, 0.0], FEATURE_COLOURS[1]), ([0.0, 0.0, len], FEATURE_COLOURS[2])] {
+            for (a, col) in [
+                ([len, 0.0, 0.0], FEATURE_COLOURS[0]),
+                ([0.0, len, 0.0], FEATURE_COLOURS[1]),
+                ([0.0, 0.0, len], FEATURE_COLOURS[2]),
+            ] {
                 let end = [c[0] + a[0], c[1] + a[1], c[2] + a[2]];
                 chart
-                    .draw_series(std::iter::once(PathElement::new(vec![proj(c), proj(end)], col.stroke_width(2))))
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![proj(c), proj(end)],
+                        col.stroke_width(2),
+                    )))
                     .map_err(|e| plot_err(path, e))?;
             }
         }
@@ -390,16 +493,27 @@ fn plot_camera_path(result: &RunResult, path: &Path) -> Result<(), SimError> {
                 .map(|r| proj(r.camera_position))
                 .collect();
             chart
-                .draw_series(LineSeries::new(pts, FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    pts,
+                    FEATURE_COLOURS[(stage - 2) as usize].stroke_width(2),
+                ))
                 .map_err(|e| plot_err(path, e))?;
         }
         if let Some(r) = result.log.first() {
             chart
-                .draw_series(std::iter::once(Circle::new(proj(r.camera_position), 6, BLACK.stroke_width(2))))
+                .draw_series(std::iter::once(Circle::new(
+                    proj(r.camera_position),
+                    6,
+                    BLACK.stroke_width(2),
+                )))
                 .map_err(|e| plot_err(path, e))?;
         }
         chart
-            .draw_series(std::iter::once(Cross::new(proj(result.taught_position), 8, BLACK.stroke_width(2))))
+            .draw_series(std::iter::once(Cross::new(
+                proj(result.taught_position),
+                8,
+                BLACK.stroke_width(2),
+            )))
             .map_err(|e| plot_err(path, e))?;
         half.draw(&Rectangle::new(
             [(0, 0), (dim_w as i32 - 1, dim_h as i32 - 1)],
