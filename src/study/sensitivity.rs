@@ -190,7 +190,11 @@ impl SensitivityConfig {
         if self.width == 0 || self.height == 0 {
             return Err(bad("width/height", 0.0, "the image must not be empty"));
         }
-        if let Some(a) = self.angles_deg.iter().find(|a| a.is_nan() || a.abs() >= 80.0) {
+        if let Some(a) = self
+            .angles_deg
+            .iter()
+            .find(|a| a.is_nan() || a.abs() >= 80.0)
+        {
             return Err(bad("angles_deg", *a, "must be within +-80 deg"));
         }
         Ok(())
