@@ -22,7 +22,7 @@ pub enum BackendKind {
     /// A hardware GPU if one exists, else the fast CPU path (with a one-line notice).
     #[default]
     Auto,
-    /// The CPU.
+    /// The fast CPU path (bit-exact with the reference).
     Cpu,
     /// The GPU (an error if no adapter exists).
     Gpu,
