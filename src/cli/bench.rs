@@ -147,6 +147,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let gpu = match args.backend {
         BackendKind::Gpu => Some(Arc::new(GpuContext::from_env().context("--backend gpu")?)),
         BackendKind::Auto => match GpuContext::from_env() {
+            // As `backend::open`: a software adapter only when named.
+            Ok(c)
+                if c.info().device_type == wgpu::DeviceType::Cpu
+                    && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
+            {
+                eprintln!(
+                    "only a software GPU adapter ({}) was found: using the CPU",
+                    c.info().name
+                );
+                None
+            }
             Ok(c) => Some(Arc::new(c)),
             Err(e) => {
                 eprintln!("no usable GPU ({e}): using the CPU");
@@ -169,7 +180,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 (Box::new(g), Some(ctx.describe()), st)
             }
             None => {
-                let st = cpu_stages(&frames[0], &params, 3.min(args.frames))?;
+                // Per-stage times exist for the reference (its stages are separate passes); the
+                // fast path fuses them, so only its whole-frame times are reported.
+                let st = if args.backend == BackendKind::Reference {
+                    cpu_stages(&frames[0], &params, 3.min(args.frames))?
+                } else {
+                    Vec::new()
+                };
                 (backend::open(args.backend, params)?.extractor, None, st)
             }
         };
