@@ -58,6 +58,47 @@ pub(crate) fn clamped_radius(r: u32, width: usize, height: usize) -> u32 {
     }
 }
 
+/// The chords of disk(r) that matter on a `width x height` frame: row offsets up to `dmax`, the
+/// distinct half-widths (clamped to the frame) and which one each offset uses. Shared by the
+/// gray and the bit-packed morphology.
+pub(crate) struct ChordLayout {
+    /// Largest row offset that stays inside the frame.
+    pub dmax: usize,
+    /// Distinct chord half-widths, ascending.
+    pub widths: Vec<usize>,
+    /// Index into `widths` of the chord at each row offset `0..=dmax`.
+    pub width_of_d: Vec<usize>,
+    /// The widest chord: the padding each row needs on both sides.
+    pub pad: usize,
+}
+
+impl ChordLayout {
+    /// The layout of disk(`r`) on a `width x height` frame.
+    pub(crate) fn new(width: usize, height: usize, r: u32) -> Self {
+        let r = clamped_radius(r, width, height);
+        let dmax = (r as usize).min(height.saturating_sub(1));
+        let half = disk_half_widths(r);
+        let r = r as usize;
+        let clamped: Vec<usize> = (0..=dmax)
+            .map(|d| (half[r + d] as usize).min(width.saturating_sub(1)))
+            .collect();
+        let mut widths = clamped.clone();
+        widths.sort_unstable();
+        widths.dedup();
+        let width_of_d = clamped
+            .iter()
+            .map(|w| widths.binary_search(w).unwrap_or(0))
+            .collect();
+        let pad = widths.last().copied().unwrap_or(0);
+        Self {
+            dmax,
+            widths,
+            width_of_d,
+            pad,
+        }
+    }
+}
+
 /// Disk morphology for one frame size and radius, with every buffer allocated once.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {
@@ -82,21 +123,12 @@ pub struct DiskMorph {
 impl DiskMorph {
     /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
     pub fn new(width: usize, height: usize, r: u32) -> Self {
-        let r = clamped_radius(r, width, height);
-        let dmax = (r as usize).min(height.saturating_sub(1));
-        let half = disk_half_widths(r);
-        let r = r as usize;
-        let clamped: Vec<usize> = (0..=dmax)
-            .map(|d| (half[r + d] as usize).min(width.saturating_sub(1)))
-            .collect();
-        let mut widths = clamped.clone();
-        widths.sort_unstable();
-        widths.dedup();
-        let width_of_d = clamped
-            .iter()
-            .map(|w| widths.binary_search(w).unwrap_or(0))
-            .collect();
-        let pad = widths.last().copied().unwrap_or(0);
+        let ChordLayout {
+            dmax,
+            widths,
+            width_of_d,
+            pad,
+        } = ChordLayout::new(width, height, r);
         let padded_len = width + 2 * pad;
         // Levels 0..=K with 2^K <= 2 pad + 1, the longest window.
         let top = usize::BITS - 1 - (2 * pad + 1).leading_zeros();

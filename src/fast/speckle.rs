@@ -6,7 +6,6 @@
 //! is the reference's: erosion pads with object, dilation with background.
 
 use super::mask::{BitMask, clear_tail};
-use crate::vision::disk_half_widths;
 
 /// AND (erosion, pads with 1) or OR (dilation, pads with 0) on 64 pixels at once.
 pub trait BitLattice {
@@ -103,21 +102,12 @@ pub struct BitDiskMorph {
 impl BitDiskMorph {
     /// Prepares the morphology of `width x height` masks with the disk of radius `r`.
     pub fn new(width: usize, height: usize, r: u32) -> Self {
-        let r = super::closing::clamped_radius(r, width, height);
-        let dmax = (r as usize).min(height.saturating_sub(1));
-        let half = disk_half_widths(r);
-        let r = r as usize;
-        let clamped: Vec<usize> = (0..=dmax)
-            .map(|d| (half[r + d] as usize).min(width.saturating_sub(1)))
-            .collect();
-        let mut widths = clamped.clone();
-        widths.sort_unstable();
-        widths.dedup();
-        let width_of_d = clamped
-            .iter()
-            .map(|w| widths.binary_search(w).unwrap_or(0))
-            .collect();
-        let pad = widths.last().copied().unwrap_or(0);
+        let super::closing::ChordLayout {
+            dmax,
+            widths,
+            width_of_d,
+            pad,
+        } = super::closing::ChordLayout::new(width, height, r);
         let nwidths = widths.len();
         let words = width.div_ceil(64);
         let padded_words = (width + 2 * pad).div_ceil(64);
