@@ -51,19 +51,8 @@ pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
                 extractor: Box::new(FastExtractor::with_params(params)),
                 notice: Some(format!("{why}: using the CPU")),
             };
-            match GpuContext::from_env() {
-                Err(e) => Ok(fallback(format!("no usable GPU ({e})"))),
-                // A software rasterizer (lavapipe) is far slower than the CPU path; `auto` uses
-                // it only when asked for by name. `--backend gpu` always takes it.
-                Ok(ctx)
-                    if ctx.info().device_type == wgpu::DeviceType::Cpu
-                        && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
-                {
-                    Ok(fallback(format!(
-                        "only a software GPU adapter ({}) was found",
-                        ctx.info().name
-                    )))
-                }
+            match auto_gpu() {
+                Err(why) => Ok(fallback(why)),
                 Ok(ctx) => Ok(open_gpu(ctx, params)
                     .unwrap_or_else(|e| fallback(format!("the GPU could not be used ({e})")))),
             }
@@ -78,6 +67,22 @@ pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
         }),
         BackendKind::Gpu => Ok(open_gpu(GpuContext::from_env()?, params)?),
     }
+}
+
+/// The GPU `auto` takes, or why it falls back to the CPU. A software rasterizer (lavapipe) is
+/// far slower than the CPU path, so `auto` uses one only when `WGPU_ADAPTER_NAME` names it;
+/// `--backend gpu` always takes it.
+pub fn auto_gpu() -> Result<GpuContext, String> {
+    let ctx = GpuContext::from_env().map_err(|e| format!("no usable GPU ({e})"))?;
+    if ctx.info().device_type == wgpu::DeviceType::Cpu
+        && std::env::var_os("WGPU_ADAPTER_NAME").is_none()
+    {
+        return Err(format!(
+            "only a software GPU adapter ({}) was found",
+            ctx.info().name
+        ));
+    }
+    Ok(ctx)
 }
 
 fn open_gpu(ctx: GpuContext, params: Params) -> Result<Opened, GpuError> {

@@ -146,21 +146,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // The GPU is opened once; `auto` falls back like `backend::open`.
     let gpu = match args.backend {
         BackendKind::Gpu => Some(Arc::new(GpuContext::from_env().context("--backend gpu")?)),
-        BackendKind::Auto => match GpuContext::from_env() {
-            // As `backend::open`: a software adapter only when named.
-            Ok(c)
-                if c.info().device_type == wgpu::DeviceType::Cpu
-                    && std::env::var_os("WGPU_ADAPTER_NAME").is_none() =>
-            {
-                eprintln!(
-                    "only a software GPU adapter ({}) was found: using the CPU",
-                    c.info().name
-                );
-                None
-            }
+        BackendKind::Auto => match backend::auto_gpu() {
             Ok(c) => Some(Arc::new(c)),
-            Err(e) => {
-                eprintln!("no usable GPU ({e}): using the CPU");
+            Err(why) => {
+                eprintln!("{why}: using the CPU");
                 None
             }
         },
@@ -187,7 +176,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 } else {
                     Vec::new()
                 };
-                (backend::open(args.backend, params)?.extractor, None, st)
+                // `auto` has already fallen back: open the CPU path without probing the GPU again.
+                let kind = match args.backend {
+                    BackendKind::Auto => BackendKind::Cpu,
+                    k => k,
+                };
+                (backend::open(kind, params)?.extractor, None, st)
             }
         };
         // Warm-up (buffers for this size, caches), then one frame at a time.

@@ -259,7 +259,7 @@ impl ServoLaw for Sequencer {
         obs.check()?;
         let mu = central_of(obs, self.cfg.min_area_px)?;
         // The exact integer test: a taught view whose alpha is undefined cannot be a goal.
-        ThesisFeatures::from_raw(obs.moments, obs.camera.u0, obs.camera.v0)?;
+        ThesisFeatures::exact_degeneracy(obs.moments)?;
         self.teach_central(&mu, obs.camera, obs.depth)
     }
 
@@ -267,7 +267,7 @@ impl ServoLaw for Sequencer {
         obs.check()?;
         let mu = central_of(obs, self.cfg.min_area_px)?;
         let alpha_undefined = matches!(
-            ThesisFeatures::from_raw(obs.moments, obs.camera.u0, obs.camera.v0),
+            ThesisFeatures::exact_degeneracy(obs.moments),
             Err(crate::features::FeatureError::AlphaUndefined)
         );
         self.step_central(&mu, obs.camera, obs.depth, alpha_undefined)

@@ -73,6 +73,14 @@ impl ThesisFeatures {
     /// `mu11 = 0` and `mu20 = mu02` hold in exact integer arithmetic.
     pub fn from_raw(m: &RawMoments, u0: f64, v0: f64) -> Result<Self, FeatureError> {
         let mu = m.central().map_err(|_| FeatureError::NoObject)?;
+        Self::exact_degeneracy(m)?;
+        // The exact test above decides; floating point must not veto it.
+        Self::values(&mu, u0, v0, 0.0)
+    }
+
+    /// The exact integer tests of [`ThesisFeatures::from_raw`]: `ZeroSpread` when `M1 = 0` (a
+    /// single pixel), `AlphaUndefined` when `mu11 = 0` and `mu20 = mu02`, with no floating point.
+    pub fn exact_degeneracy(m: &RawMoments) -> Result<(), FeatureError> {
         // m00^2 mu11 = m00 m11 - m10 m01 and m00^2 (mu20 - mu02) = m00 (m20 - m02) - (m10^2 - m01^2).
         let (m00, m10, m01) = (
             m.get(0, 0) as i128,
@@ -89,8 +97,7 @@ impl ThesisFeatures {
         if s11 == 0 && d == 0 {
             return Err(FeatureError::AlphaUndefined);
         }
-        // The exact test above decides; floating point must not veto it.
-        Self::values(&mu, u0, v0, 0.0)
+        Ok(())
     }
 
     /// The 6x6 interaction matrix of `[xg, yg, a, alpha, sx, sy]` in pixels (rows in that order,

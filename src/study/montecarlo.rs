@@ -356,21 +356,6 @@ pub fn render_markdown(r: &StudyReport) -> String {
         "sim. time s (median / p90)",
     ]);
     for s in &r.summary {
-        let q3 = |q: &Option<Quantiles>| {
-            q.map_or("-".into(), |q| {
-                format!(
-                    "{} / {} / {}",
-                    sig(q.median, 3),
-                    sig(q.p90, 3),
-                    sig(q.max, 3)
-                )
-            })
-        };
-        let q2 = |q: &Option<Quantiles>| {
-            q.map_or("-".into(), |q| {
-                format!("{} / {}", sig(q.median, 3), sig(q.p90, 3))
-            })
-        };
         t.row(vec![
             s.method.name().into(),
             s.shape.clone(),
@@ -378,8 +363,8 @@ pub fn render_markdown(r: &StudyReport) -> String {
             s.converged.to_string(),
             format!("{:.1} %", 100.0 * s.success_rate),
             s.accurate.to_string(),
-            q3(&s.iterations),
-            q2(&s.sim_time_s),
+            median_p90_max(&s.iterations),
+            median_p90(&s.sim_time_s),
         ]);
     }
     md += &t.render();
@@ -391,21 +376,11 @@ pub fn render_markdown(r: &StudyReport) -> String {
         "rotation deg (median / p90 / max)",
     ]);
     for s in &r.summary {
-        let q = |q: &Option<Quantiles>| {
-            q.map_or("-".into(), |q| {
-                format!(
-                    "{} / {} / {}",
-                    sig(q.median, 3),
-                    sig(q.p90, 3),
-                    sig(q.max, 3)
-                )
-            })
-        };
         t.row(vec![
             s.method.name().into(),
             s.shape.clone(),
-            q(&s.final_translation_mm),
-            q(&s.final_rotation_deg),
+            median_p90_max(&s.final_translation_mm),
+            median_p90_max(&s.final_rotation_deg),
         ]);
     }
     md += &t.render();
@@ -502,6 +477,25 @@ pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> 
         false,
     )?;
     Ok(())
+}
+
+/// `median / p90 / max` to three significant digits, or `-` when no run contributed.
+fn median_p90_max(q: &Option<Quantiles>) -> String {
+    q.map_or("-".into(), |q| {
+        format!(
+            "{} / {} / {}",
+            sig(q.median, 3),
+            sig(q.p90, 3),
+            sig(q.max, 3)
+        )
+    })
+}
+
+/// `median / p90` to three significant digits, or `-` when no run contributed.
+fn median_p90(q: &Option<Quantiles>) -> String {
+    q.map_or("-".into(), |q| {
+        format!("{} / {}", sig(q.median, 3), sig(q.p90, 3))
+    })
 }
 
 #[cfg(test)]
