@@ -747,10 +747,14 @@ fn stage3_with_the_desired_pose_jacobian_eq_4_9() {
         dr
     );
     assert!(dt < 5e-3 && dr < 1.0);
-    // ... but from the far, tilted, turned task-1 start it turns the object out of the image,
-    // which is why the current view's matrix is the default.
+    // ... but from the far, tilted, turned task-1 start the thesis' stage 3 (the distance held)
+    // turns the object out of the image, which is why the current view's matrix is the default.
     let far = Pose::viewing(Vector3::zeros(), 0.0, 0.0, -0.52, -278.0, -200.0, 1.0);
-    let run = rect_obs_run(far, cfg, 3000);
+    let thesis = ControlConfig {
+        stage3_depth: ibvs::control::Stage3Depth::Hold,
+        ..cfg
+    };
+    let run = rect_obs_run(far, thesis, 3000);
     assert!(
         matches!(run.result, Err(ControlError::ObjectLost { .. })),
         "{:?}",

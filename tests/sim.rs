@@ -98,6 +98,99 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
     assert!(failures.is_empty(), "not converged: {failures:#?}");
 }
 
+/// One variation of a built-in scenario: what it changes, applied to the loaded scenario.
+type Variation = (&'static str, &'static str, fn(&mut Scenario));
+
+/// Issue acceptance: variations of the built-ins (other target tilts and turns, other starts),
+/// none of them in `scenarios/`, converge within 5 mm and 1 degree with stages 2, 3, 4 in
+/// order. `tests/cross/servo_variations.py` runs a larger set by hand.
+#[test]
+fn variations_of_the_builtins_converge() {
+    fn start(sc: &mut Scenario) -> &mut ibvs::sim::scenario::PoseSpec {
+        sc.initial
+            .camera
+            .as_mut()
+            .expect("the built-ins start from a camera pose")
+    }
+    let variations: [Variation; 12] = [
+        ("task1", "target tilted 10 deg more", |sc| {
+            sc.target.pose.rpy_deg[1] -= 10.0
+        }),
+        ("task1", "target tilted 10 deg less", |sc| {
+            sc.target.pose.rpy_deg[1] += 10.0
+        }),
+        ("task1", "start 4 cm higher", |sc| {
+            start(sc).position[2] += 0.04
+        }),
+        ("task2", "target turned -25 deg", |sc| {
+            sc.target.pose.rpy_deg[2] -= 25.0
+        }),
+        ("task3", "target tilted 10 deg less", |sc| {
+            sc.target.pose.rpy_deg[0] += 10.0
+        }),
+        ("task3", "start turned -10 deg", |sc| {
+            start(sc).rpy_deg[2] -= 10.0
+        }),
+        ("task4", "target tilted 10 deg less", |sc| {
+            sc.target.pose.rpy_deg[0] -= 10.0
+        }),
+        ("task4", "start 4 cm higher", |sc| {
+            start(sc).position[2] += 0.04
+        }),
+        ("robustness", "target tilted 15 deg about x", |sc| {
+            sc.target.pose.rpy_deg[0] += 15.0
+        }),
+        ("dark", "start 2 cm along y", |sc| {
+            start(sc).position[1] += 0.02
+        }),
+        ("speckles", "start pitched 5 deg", |sc| {
+            start(sc).rpy_deg[1] += 5.0
+        }),
+        ("occlusion", "target tilted 5 deg less", |sc| {
+            sc.target.pose.rpy_deg[1] += 5.0
+        }),
+    ];
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some((name, what, edit)) = variations.get(i) else {
+                        break;
+                    };
+                    let (mut sc, source) = Scenario::load(name).expect("built-in scenario parses");
+                    edit(&mut sc);
+                    let r = run_scenario(&sc, &source);
+                    let order: Vec<u8> = r.stages.iter().map(|s| s.stage).collect();
+                    let pe = r.final_pose_error;
+                    println!(
+                        "{name}, {what}: {} iterations, stages {order:?}, {:.2} mm {:.3} deg",
+                        r.iterations,
+                        pe.translation_m * 1e3,
+                        pe.rotation_deg
+                    );
+                    if !r.converged
+                        || order != [2, 3, 4]
+                        || pe.translation_m > 5e-3
+                        || pe.rotation_deg > 1.0
+                    {
+                        failures.lock().unwrap().push(format!(
+                            "{name}, {what}: {} (stages {order:?}, {:.2} mm, {:.3} deg)",
+                            r.reason.detail,
+                            pe.translation_m * 1e3,
+                            pe.rotation_deg
+                        ));
+                    }
+                }
+            });
+        }
+    });
+    let failures = failures.into_inner().unwrap();
+    assert!(failures.is_empty(), "variations that failed: {failures:#?}");
+}
+
 fn task1_with(edit: impl FnOnce(&str) -> String) -> String {
     let text = BUILTIN.iter().find(|(n, _)| *n == "task1").unwrap().1;
     edit(text)

@@ -50,10 +50,25 @@ pub enum Stage4Tilt {
     /// Move with `vx, vy, vz, wz` only, so the tilt left by stage 3 is kept.
     Hold,
     /// Keep regulating `sx, sy` too (on-line 6x6 Jacobian) and end only when they are within
-    /// `thresholds.stage3_s`. Far from the goal `sx, sy` can be nearly blind to one tilt
+    /// `thresholds.stage4_s`. Far from the goal `sx, sy` can be nearly blind to one tilt
     /// direction, so stage 3 may end still tilted; near the goal the tilt shows again.
     #[default]
     Regulate,
+}
+
+/// What stage 3 does about the distance to the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage3Depth {
+    /// The thesis: `(xg, yg, sx, sy)` only, so the camera turns at whatever distance stage 2
+    /// left it.
+    Hold,
+    /// Also regulate the area `a` in stage 3 (rows `xg, yg, a, sx, sy`), so the camera turns
+    /// about the object at the taught distance. From a far start this keeps the arm nearer its
+    /// goal configuration (the shoulder swings less) and makes the object larger, which makes
+    /// `sx, sy` less noisy. The switch rule (eq. 4.10) is unchanged: it does not look at `a`.
+    #[default]
+    Approach,
 }
 
 /// Proportional gains `k` of `u = -k J^+ e` (1/s).
@@ -102,6 +117,10 @@ pub struct Thresholds {
     pub stage4_area_rel: f64,
     /// ... and `|e_alpha|` is at most this (degrees, eq. 4.12).
     pub stage4_alpha_deg: f64,
+    /// With `stage4_tilt = "regulate"`, stage 4 also needs `|e_sx|, |e_sy|` at most this.
+    /// It may be tighter than `stage3_s`: near the goal the object is large and `sx, sy` are
+    /// measured better than during stage 3.
+    pub stage4_s: f64,
     /// The Tahri law converges when every error of its six features is at most this
     /// (normalized units and radians).
     pub tahri: f64,
@@ -118,6 +137,7 @@ impl Default for Thresholds {
             stage4_centroid_px: 0.5,
             stage4_area_rel: 2e-3,
             stage4_alpha_deg: 0.1,
+            stage4_s: 1e-4,
             tahri: 2e-5,
             points_px: 0.5,
         }
@@ -152,6 +172,8 @@ pub struct ControlConfig {
     /// Interaction matrix of stage 3: the thesis' constant one of the desired pose (eq. 4.9), or
     /// the current view's (fronto-parallel at the depth estimate).
     pub stage3_jacobian: JacobianAt,
+    /// Whether stage 3 also regulates the distance (the area).
+    pub stage3_depth: Stage3Depth,
     /// What stage 4 does about the tilt that stage 3 has set.
     pub stage4_tilt: Stage4Tilt,
     /// Douglas-Peucker tolerance for the corner detector (px).
@@ -172,6 +194,7 @@ impl Default for ControlConfig {
             min_area_px: 50,
             points_jacobian: JacobianAt::Current,
             stage3_jacobian: JacobianAt::Current,
+            stage3_depth: Stage3Depth::Approach,
             stage4_tilt: Stage4Tilt::Regulate,
             corner_tolerance_px: 3.0,
         }
@@ -227,6 +250,7 @@ impl ControlConfig {
             ("thresholds.stage4_centroid_px", t.stage4_centroid_px),
             ("thresholds.stage4_area_rel", t.stage4_area_rel),
             ("thresholds.stage4_alpha_deg", t.stage4_alpha_deg),
+            ("thresholds.stage4_s", t.stage4_s),
             ("thresholds.tahri", t.tahri),
             ("thresholds.points_px", t.points_px),
         ] {

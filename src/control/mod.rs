@@ -13,7 +13,7 @@ pub mod points;
 pub mod sequencer;
 pub mod tahri;
 
-pub use config::{ControlConfig, Gains, JacobianAt, Method, Stage4Tilt, Thresholds};
+pub use config::{ControlConfig, Gains, JacobianAt, Method, Stage3Depth, Stage4Tilt, Thresholds};
 pub use error::ControlError;
 pub use law::{CameraModel, Observation, ServoLaw, Step};
 pub use points::PointsLaw;

@@ -6,7 +6,9 @@
 //!    `C = (0,0), (c1,c1), (c2,-c2)` by `u2 = -k2 [J_t 0]^+ e2` (eq. 4.7).
 //! 3. `(xg, yg, sx, sy)` with the constant Jacobian of the desired pose (eq. 4.9), or, by
 //!    default, the current view's (see [`ControlConfig::stage3_jacobian`]: from a far, tilted,
-//!    turned start the desired-pose matrix rotates the object out of view).
+//!    turned start the desired-pose matrix rotates the object out of view). By default the area
+//!    is regulated too, so the camera turns at the taught distance
+//!    ([`ControlConfig::stage3_depth`]).
 //! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11); by default `sx, sy` stay
 //!    regulated too ([`ControlConfig::stage4_tilt`]).
 //!
@@ -15,8 +17,8 @@
 
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
 use super::{
-    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Stage4Tilt, Step,
-    Thresholds,
+    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Stage3Depth,
+    Stage4Tilt, Step, Thresholds,
 };
 use crate::features::{Plane, ThesisFeatures, points};
 use crate::vision::CentralMoments;
@@ -42,6 +44,8 @@ pub struct Sequencer {
 
 /// Rows of the thesis feature vector each stage regulates.
 const STAGE3_ROWS: [usize; 4] = [0, 1, 4, 5];
+/// Stage 3 with [`Stage3Depth::Approach`]: the area too.
+const STAGE3_APPROACH_ROWS: [usize; 5] = [0, 1, 2, 4, 5];
 const STAGE4_ROWS: [usize; 4] = [0, 1, 2, 3];
 const ALL_ROWS: [usize; 6] = [0, 1, 2, 3, 4, 5];
 
@@ -140,14 +144,19 @@ impl Sequencer {
                         switched = true;
                         continue;
                     }
+                    let rows: &[usize] = match self.cfg.stage3_depth {
+                        Stage3Depth::Hold => &STAGE3_ROWS,
+                        Stage3Depth::Approach => &STAGE3_APPROACH_ROWS,
+                    };
+                    let e = DVector::from_iterator(rows.len(), rows.iter().map(|&r| errors[r]));
                     let j = match self.cfg.stage3_jacobian {
-                        JacobianAt::Desired => select_rows(&taught.jacobian, &STAGE3_ROWS),
+                        JacobianAt::Desired => select_rows(&taught.jacobian, rows),
                         JacobianAt::Current => {
-                            select_rows(&thesis_jacobian(mu, &camera, depth)?, &STAGE3_ROWS)
+                            select_rows(&thesis_jacobian(mu, &camera, depth)?, rows)
                         }
                     };
                     (
-                        servo("stage 3", &j, &e3, k.stage3, self.cfg.damping)?,
+                        servo("stage 3", &j, &e, k.stage3, self.cfg.damping)?,
                         e3.norm(),
                     )
                 }
@@ -157,7 +166,7 @@ impl Sequencer {
                     let e4 = DVector::from_iterator(rows.len(), rows.iter().map(|&r| errors[r]));
                     let e_main = DVector::from_iterator(4, STAGE4_ROWS.iter().map(|&r| errors[r]));
                     let tilt_ok = !regulate
-                        || (errors[4].abs() <= t.stage3_s && errors[5].abs() <= t.stage3_s);
+                        || (errors[4].abs() <= t.stage4_s && errors[5].abs() <= t.stage4_s);
                     if stage4_done(&e_main, desired[2], &t) && tilt_ok {
                         return Ok(Step {
                             twist: Vector6::zeros(),
