@@ -527,6 +527,49 @@ fn stage_switch_rules_eq_4_8_4_10_4_12() {
     assert!(run.steps.iter().all(|s| s.stage == 3));
 }
 
+/// Stage 3 (eq. 4.9) with `stage3_depth`: `"hold"` (the thesis) leaves the distance alone,
+/// `"approach"` also drives the area to the taught one, so the camera ends stage 3 at the
+/// taught distance.
+#[test]
+fn stage3_approach_regulates_the_area_and_hold_does_not() {
+    // Centred, 0.8 m away instead of 0.5 m, tilted 0.2 rad about x: stage 2's rule holds at once.
+    let far = Pose::looking_down(Vector3::new(0.0, 0.0, 0.8), 0.785);
+    let start = Pose {
+        r: far.r * Rotation3::from_euler_angles(0.2, 0.0, 0.0),
+        o: far.o,
+    };
+    let area_error = |s: &Step| s.errors[2] / s.desired[2];
+    for (depth, shrinks) in [
+        (ibvs::control::Stage3Depth::Hold, false),
+        (ibvs::control::Stage3Depth::Approach, true),
+    ] {
+        let mut cfg = ControlConfig {
+            stage3_depth: depth,
+            ..ControlConfig::default()
+        };
+        cfg.thresholds.stage2_px = 1e6;
+        cfg.thresholds.stage3_s = 1e-12; // stay in stage 3
+        let run = rect_obs_run(start, cfg, 60);
+        run.result.clone().unwrap();
+        assert!(run.steps.iter().all(|s| s.stage == 3));
+        let (first, last) = (&run.steps[0], run.steps.last().unwrap());
+        eprintln!(
+            "{depth:?}: relative area error {:.3} -> {:.3}, first vz {:.4} m/s",
+            area_error(first),
+            area_error(last),
+            first.twist[2]
+        );
+        assert!(area_error(first) < -0.5, "the object starts small");
+        if shrinks {
+            // Moving in (vz > 0 along the optical axis) and ending near the taught area.
+            assert!(first.twist[2] > 0.0, "{first:?}");
+            assert!(area_error(last).abs() < 0.02, "{last:?}");
+        } else {
+            assert!(area_error(last) < -0.5, "{last:?}");
+        }
+    }
+}
+
 fn obs<'a>(m: &'a RawMoments, depth: f64) -> Observation<'a> {
     Observation {
         moments: m,

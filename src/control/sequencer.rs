@@ -59,6 +59,14 @@ impl Sequencer {
         }
     }
 
+    /// The feature rows stage 3 regulates ([`ControlConfig::stage3_depth`]).
+    fn stage3_rows(&self) -> &'static [usize] {
+        match self.cfg.stage3_depth {
+            Stage3Depth::Hold => &STAGE3_ROWS,
+            Stage3Depth::Approach => &STAGE3_APPROACH_ROWS,
+        }
+    }
+
     /// The active stage (2, 3 or 4).
     pub fn stage(&self) -> u8 {
         self.stage
@@ -79,8 +87,15 @@ impl Sequencer {
         ensure_finite("desired features", &desired)?;
         // The stage-3 matrix is fixed for the whole run: a rank loss here (a square has
         // sx, sy rows of zero) would stop every run later, so say it now.
-        let j3 = select_rows(&jacobian, &STAGE3_ROWS);
-        servo("stage 3 (desired pose)", &j3, &DVector::zeros(4), 1.0, 0.0)?;
+        let rows = self.stage3_rows();
+        let j3 = select_rows(&jacobian, rows);
+        servo(
+            "stage 3 (desired pose)",
+            &j3,
+            &DVector::zeros(rows.len()),
+            1.0,
+            0.0,
+        )?;
         self.taught = Some(Taught {
             desired,
             depth,
@@ -144,10 +159,7 @@ impl Sequencer {
                         switched = true;
                         continue;
                     }
-                    let rows: &[usize] = match self.cfg.stage3_depth {
-                        Stage3Depth::Hold => &STAGE3_ROWS,
-                        Stage3Depth::Approach => &STAGE3_APPROACH_ROWS,
-                    };
+                    let rows = self.stage3_rows();
                     let e = DVector::from_iterator(rows.len(), rows.iter().map(|&r| errors[r]));
                     let j = match self.cfg.stage3_jacobian {
                         JacobianAt::Desired => select_rows(&taught.jacobian, rows),
