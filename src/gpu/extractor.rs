@@ -68,13 +68,27 @@ fn map_read(buffer: &wgpu::Buffer) -> MapFlag {
     flag
 }
 
-fn check_mapped(flag: &MapFlag) -> Result<(), VisionError> {
-    match flag.lock().map_err(backend)?.take() {
-        Some(Ok(())) => Ok(()),
-        Some(Err(e)) => Err(backend(GpuError::Readback(e.to_string()))),
-        None => Err(backend(GpuError::Readback(
-            "the buffer was not mapped".into(),
-        ))),
+/// The outcome of a `map_async` after its submission was waited for.
+///
+/// The device is shared between threads, and `poll` on one thread can find the submission
+/// finished while another thread's `poll` is still running the map callbacks it collected. So a
+/// missing outcome is waited for (polling again, yielding in between) for up to a second before
+/// it is an error.
+fn check_mapped(device: &wgpu::Device, flag: &MapFlag) -> Result<(), VisionError> {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(1);
+    loop {
+        match flag.lock().map_err(backend)?.take() {
+            Some(Ok(())) => return Ok(()),
+            Some(Err(e)) => return Err(backend(GpuError::Readback(e.to_string()))),
+            None if std::time::Instant::now() < deadline => {}
+            None => {
+                return Err(backend(GpuError::Readback(
+                    "the buffer was not mapped".into(),
+                )));
+            }
+        }
+        device.poll(wgpu::PollType::Poll).map_err(backend)?;
+        std::thread::yield_now();
     }
 }
 
@@ -171,7 +185,7 @@ impl GpuExtractor {
         (0..count)
             .map(|i| {
                 let slot = &self.slots[base + i];
-                check_mapped(&flags[i])?;
+                check_mapped(&self.ctx.device, &flags[i])?;
                 let data = {
                     let view = slot.stage1.get_mapped_range(..).map_err(backend)?;
                     words(&view)
@@ -298,7 +312,7 @@ impl GpuExtractor {
                 } else {
                     None
                 };
-                check_mapped(tile_flag)?;
+                check_mapped(&self.ctx.device, tile_flag)?;
                 let tiles = {
                     let view = slot.stage2.get_mapped_range(..).map_err(backend)?;
                     words(&view)
@@ -312,7 +326,7 @@ impl GpuExtractor {
                 };
                 let stages = match (&p.images[i], image_flag) {
                     (Some(buffer), Some(flag)) => {
-                        check_mapped(flag)?;
+                        check_mapped(&self.ctx.device, flag)?;
                         let data = buffer.get_mapped_range(..).map_err(backend)?.to_vec();
                         buffer.unmap();
                         Some(self.stage_images(&data, &dims, half)?)
@@ -479,7 +493,7 @@ impl GpuExtractor {
                     ctx.queue.submit([enc.finish()]);
                     let flag = map_read(dst);
                     wait_all()?;
-                    check_mapped(&flag)?;
+                    check_mapped(&self.ctx.device, &flag)?;
                     dst.unmap();
                     Ok(())
                 })?,
