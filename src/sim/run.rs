@@ -11,6 +11,7 @@
 use super::SimError;
 use super::render::{Frame, Scene, render};
 use super::scenario::{PoseFrame, Scenario, Source};
+use super::target;
 use crate::control::{CameraModel, Method, Observation, ServoLaw, make_law};
 use crate::features::ThesisFeatures;
 use crate::robot;
@@ -97,7 +98,8 @@ pub struct StageSpan {
     pub last: u32,
 }
 
-/// Camera pose error against the taught pose.
+/// Camera pose error against the taught pose, or against the nearest pose that sees the same
+/// image because the target has rotational symmetry (see [`equivalent_taught_poses`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PoseError {
     /// Distance between the camera origins (m).
@@ -135,8 +137,10 @@ pub struct RunResult {
     pub final_features: Option<[f64; 6]>,
     /// The law's own feature vector, desired values and errors at the last step.
     pub final_law: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-    /// Final camera pose error.
+    /// Final camera pose error (nearest of the taught poses that see the taught image).
     pub final_pose_error: PoseError,
+    /// Order of the target's rotational symmetry about its normal (1: none).
+    pub target_symmetry: u32,
     /// Final depth estimate and true depth (m).
     pub final_depth: (f64, f64),
     /// Depth estimate and true depth at the taught pose (m).
@@ -179,6 +183,7 @@ pub struct Summary<'a> {
     final_feature_errors: Option<[f64; 6]>,
     final_law: Option<serde_json::Value>,
     final_pose_error: PoseError,
+    target_symmetry: u32,
     final_depth_estimate_m: f64,
     final_depth_true_m: f64,
     taught_depth_estimate_m: f64,
@@ -214,6 +219,7 @@ impl RunResult {
                 .as_ref()
                 .map(|(s, d, e)| serde_json::json!({ "features": s, "desired": d, "errors": e })),
             final_pose_error: self.final_pose_error,
+            target_symmetry: self.target_symmetry,
             final_depth_estimate_m: self.final_depth.0,
             final_depth_true_m: self.final_depth.1,
             taught_depth_estimate_m: self.taught_depth.0,
@@ -232,6 +238,36 @@ fn wrap_half_turn(a: f64) -> f64 {
         x += PI;
     }
     x
+}
+
+/// The taught camera pose turned about the target's normal (through the target frame's origin)
+/// by every step of the target's rotational symmetry of order `n`: every pose that sees the
+/// taught image. The first is the taught pose itself.
+pub fn equivalent_taught_poses(
+    taught: &Isometry3<f64>,
+    target: &Isometry3<f64>,
+    n: u32,
+) -> Vec<Isometry3<f64>> {
+    let mut poses = vec![*taught];
+    poses.extend((1..n).map(|k| {
+        let turn = Isometry3::rotation(
+            nalgebra::Vector3::z() * (2.0 * std::f64::consts::PI * f64::from(k) / f64::from(n)),
+        );
+        target * turn * target.inverse() * taught
+    }));
+    poses
+}
+
+/// The pose error of `cam` against the nearest (smallest rotation) of `taught`.
+pub fn pose_error_nearest(cam: &Isometry3<f64>, taught: &[Isometry3<f64>]) -> PoseError {
+    taught
+        .iter()
+        .map(|t| pose_error(cam, t))
+        .min_by(|a, b| a.rotation_deg.total_cmp(&b.rotation_deg))
+        .unwrap_or(PoseError {
+            translation_m: f64::NAN,
+            rotation_deg: f64::NAN,
+        })
 }
 
 /// The pose error of `cam` against `taught`.
@@ -382,6 +418,8 @@ pub fn simulate(
         .q;
     let q_taught: Vec<f64> = q_taught.iter().copied().collect();
     let cam_taught = fk(&chain, &q_taught, &file)?;
+    let target_symmetry = target::rotational_symmetry(&target::outline(&sc.target.shape));
+    let taught_poses = equivalent_taught_poses(&cam_taught, &target_pose, target_symmetry);
     let taught_frame = render(&scene, &cam_taught, 0);
     let taught_seen =
         look(extractor, &taught_frame, want_mask).map_err(|e| SimError::Teach(e.to_string()))?;
@@ -491,7 +529,7 @@ pub fn simulate(
         let cam = fk(&chain, &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
-        let pe = pose_error(&cam, &cam_taught);
+        let pe = pose_error_nearest(&cam, &taught_poses);
         let stop = |kind, detail: String| StopReason { kind, detail };
         let seen = match look(extractor, &frame, want_mask) {
             Ok(s) => s,
@@ -693,7 +731,8 @@ pub fn simulate(
         initial,
         final_features: last_features,
         final_law,
-        final_pose_error: pose_error(&last_cam, &cam_taught),
+        final_pose_error: pose_error_nearest(&last_cam, &taught_poses),
+        target_symmetry,
         final_depth: last_depth,
         taught_depth: (taught_depth, taught_frame.true_depth),
         log,
@@ -721,6 +760,37 @@ mod tests {
         assert!((wrap_half_turn(PI - 0.1) + 0.1).abs() < 1e-12);
         assert!((wrap_half_turn(-PI + 0.1) - 0.1).abs() < 1e-12);
         assert!((wrap_half_turn(0.3) - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_half_turn_about_a_symmetric_targets_normal_is_no_error() {
+        // Target tilted and moved; the taught camera 0.3 m along its normal.
+        let target = Isometry3::new(
+            nalgebra::Vector3::new(0.5, 0.1, 0.03),
+            nalgebra::Vector3::new(0.0, -0.5, 0.2),
+        );
+        let taught = target
+            * Isometry3::new(
+                nalgebra::Vector3::new(0.0, 0.0, 0.3),
+                nalgebra::Vector3::new(std::f64::consts::PI, 0.0, 0.0),
+            );
+        let half_turn = target
+            * Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI)
+            * target.inverse()
+            * taught;
+        let raw = pose_error(&half_turn, &taught);
+        assert!((raw.rotation_deg - 180.0).abs() < 1e-9, "{raw:?}");
+        let one = equivalent_taught_poses(&taught, &target, 1);
+        assert_eq!(pose_error_nearest(&half_turn, &one), raw);
+        let two = equivalent_taught_poses(&taught, &target, 2);
+        let e = pose_error_nearest(&half_turn, &two);
+        assert!(e.translation_m < 1e-12 && e.rotation_deg < 1e-6, "{e:?}");
+        // A quarter turn is not equivalent for a two-fold target: 90 deg either way.
+        let quarter = target
+            * Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::FRAC_PI_2)
+            * target.inverse()
+            * taught;
+        assert!((pose_error_nearest(&quarter, &two).rotation_deg - 90.0).abs() < 1e-9);
     }
 
     #[test]

@@ -76,6 +76,37 @@ pub fn outline(shape: &Shape) -> Vec<Point2<f64>> {
     pts
 }
 
+/// Order of the outline's rotational symmetry about the target frame's origin (its normal):
+/// the largest `n <= 12` for which a turn of `360/n` degrees maps every vertex onto a vertex
+/// (within 1e-9 of the outline's size); 1 when there is none. A rectangle, the date core and a
+/// squeezed star give 2, a square 4: a camera turned by such a step about the target's normal
+/// sees exactly the taught image.
+///
+/// ```
+/// use ibvs::sim::scenario::Shape;
+/// use ibvs::sim::target::{outline, rotational_symmetry};
+/// assert_eq!(rotational_symmetry(&outline(&Shape::Rectangle { width: 0.2, height: 0.1 })), 2);
+/// assert_eq!(rotational_symmetry(&outline(&Shape::Rectangle { width: 0.1, height: 0.1 })), 4);
+/// ```
+pub fn rotational_symmetry(pts: &[Point2<f64>]) -> u32 {
+    let size = pts.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+    if pts.is_empty() || size == 0.0 {
+        return 1;
+    }
+    let tol = 1e-9 * size;
+    let maps_onto_itself = |angle: f64| {
+        let (s, c) = angle.sin_cos();
+        pts.iter().all(|p| {
+            let q = Point2::new(c * p.x - s * p.y, s * p.x + c * p.y);
+            pts.iter().any(|v| (v - q).norm() <= tol)
+        })
+    };
+    (2..=12u32)
+        .rev()
+        .find(|&n| maps_onto_itself(2.0 * PI / f64::from(n)))
+        .unwrap_or(1)
+}
+
 /// Signed area of a polygon (shoelace formula; positive when counter-clockwise).
 pub fn signed_area(pts: &[Point2<f64>]) -> f64 {
     let n = pts.len();
@@ -124,6 +155,29 @@ mod tests {
         let max_x = pts.iter().map(|p| p.x).fold(f64::MIN, f64::max);
         assert!((max_y - w / 2.0).abs() < 1e-4);
         assert!((max_x - l / 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn rotational_symmetry_of_the_shapes() {
+        let star = |points, aspect| Shape::Star {
+            points,
+            outer_radius: 0.03,
+            inner_radius: 0.015,
+            aspect,
+        };
+        assert_eq!(rotational_symmetry(&outline(&star(5, 1.0))), 5);
+        assert_eq!(rotational_symmetry(&outline(&star(4, 1.0))), 4);
+        assert_eq!(rotational_symmetry(&outline(&star(4, 0.6))), 2);
+        assert_eq!(rotational_symmetry(&outline(&star(5, 0.6))), 1);
+        let date = Shape::DateCore {
+            length: 0.08,
+            width: 0.04,
+        };
+        assert_eq!(rotational_symmetry(&outline(&date)), 2);
+        let triangle = Shape::Polygon {
+            vertices: vec![[0.0, 0.0], [0.05, 0.0], [0.0, 0.03]],
+        };
+        assert_eq!(rotational_symmetry(&outline(&triangle)), 1);
     }
 
     #[test]

@@ -95,6 +95,10 @@ VARIATIONS = [
     ("start+yaw10", initial_pose(d_rpy=(0, 0, 10.0))),
     ("start+roll5", initial_pose(d_rpy=(5.0, 0, 0))),
     ("start+pitch5", initial_pose(d_rpy=(0, 5.0, 0))),
+    ("start-yaw30", initial_pose(d_rpy=(0, 0, -30.0))),
+    ("start+yaw30", initial_pose(d_rpy=(0, 0, 30.0))),
+    ("start+yaw45", initial_pose(d_rpy=(0, 0, 45.0))),
+    ("yaw+60", target_rpy([0, 0, 60.0])),
 ]
 
 
@@ -124,8 +128,10 @@ def run_one(binary, name, label, mutate, workdir, sets=()):
                        capture_output=True, text=True)
     if p.returncode != 0:
         last = p.stderr.strip().splitlines()[-1]
-        # A start the arm cannot reach is not an experiment: say so, and do not count it.
-        verdict = None if "is not reachable" in last else False
+        # A start the arm cannot reach, or one whose first frame shows no object, is not an
+        # experiment: say so, and do not count it.
+        verdict = None if ("is not reachable" in last
+                           or "object lost at iteration 0:" in last) else False
         return (name, label, verdict, "error: " + last, None, None, None)
     summ = json.load(open(os.path.join(out, "summary.json")))
     e = summ["final_pose_error"]
@@ -162,7 +168,7 @@ def main():
         deg_s = f"{deg:6.3f}" if deg is not None else "     -"
         print(f"{ {True: 'PASS', False: 'FAIL', None: 'SKIP'}[ok]} {name:11s} {label:14s} it={it!s:>4} {mm_s} mm {deg_s} deg  {reason[:90]}")
     print(f"{passed}/{len(rows) - skipped} within 5 mm / 1 deg, {skipped} skipped "
-          f"(start not reachable; outputs in {work})")
+          f"(start not reachable or object not in the first frame; outputs in {work})")
 
 
 if __name__ == "__main__":
