@@ -26,12 +26,9 @@ fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResul
     .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
 }
 
-/// Thesis ch. 5 acceptance: every built-in scenario converges within 5 mm and 1 degree of the
-/// taught pose, visiting stages 2, 3, 4 in order, and writes every output.
-#[test]
-fn every_builtin_scenario_converges_with_stages_in_order() {
-    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-    // Two workers: the machine running the suite has two cores.
+/// `f` over `items` on two threads (the machine running the suite has two cores), results in
+/// the order of `items`.
+fn on_two_threads<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -39,15 +36,27 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
             s.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some(name) = names.get(i) else { break };
-                    let (sc, source) = Scenario::load(name).expect("built-in scenario parses");
-                    let r = run_scenario(&sc, &source);
-                    results.lock().unwrap().push((name.to_string(), r));
+                    let Some(item) = items.get(i) else { break };
+                    let r = f(item);
+                    results.lock().unwrap().push((i, r));
                 }
             });
         }
     });
-    let results = results.into_inner().unwrap();
+    let mut results = results.into_inner().unwrap();
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
+/// Thesis ch. 5 acceptance: every built-in scenario converges within 5 mm and 1 degree of the
+/// taught pose, visiting stages 2, 3, 4 in order, and writes every output.
+#[test]
+fn every_builtin_scenario_converges_with_stages_in_order() {
+    let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+    let results = on_two_threads(&names, |name| {
+        let (sc, source) = Scenario::load(name).expect("built-in scenario parses");
+        (name.to_string(), run_scenario(&sc, &source))
+    });
     assert_eq!(results.len(), names.len());
     let tmp = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
@@ -150,44 +159,32 @@ fn variations_of_the_builtins_converge() {
             sc.target.pose.rpy_deg[1] += 5.0
         }),
     ];
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let failures = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..2 {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some((name, what, edit)) = variations.get(i) else {
-                        break;
-                    };
-                    let (mut sc, source) = Scenario::load(name).expect("built-in scenario parses");
-                    edit(&mut sc);
-                    let r = run_scenario(&sc, &source);
-                    let order: Vec<u8> = r.stages.iter().map(|s| s.stage).collect();
-                    let pe = r.final_pose_error;
-                    println!(
-                        "{name}, {what}: {} iterations, stages {order:?}, {:.2} mm {:.3} deg",
-                        r.iterations,
-                        pe.translation_m * 1e3,
-                        pe.rotation_deg
-                    );
-                    if !r.converged
-                        || order != [2, 3, 4]
-                        || pe.translation_m > 5e-3
-                        || pe.rotation_deg > 1.0
-                    {
-                        failures.lock().unwrap().push(format!(
-                            "{name}, {what}: {} (stages {order:?}, {:.2} mm, {:.3} deg)",
-                            r.reason.detail,
-                            pe.translation_m * 1e3,
-                            pe.rotation_deg
-                        ));
-                    }
-                }
-            });
-        }
-    });
-    let failures = failures.into_inner().unwrap();
+    let failures: Vec<String> = on_two_threads(&variations, |(name, what, edit)| {
+        let (mut sc, source) = Scenario::load(name).expect("built-in scenario parses");
+        edit(&mut sc);
+        let r = run_scenario(&sc, &source);
+        let order: Vec<u8> = r.stages.iter().map(|s| s.stage).collect();
+        let pe = r.final_pose_error;
+        println!(
+            "{name}, {what}: {} iterations, stages {order:?}, {:.2} mm {:.3} deg",
+            r.iterations,
+            pe.translation_m * 1e3,
+            pe.rotation_deg
+        );
+        let ok =
+            r.converged && order == [2, 3, 4] && pe.translation_m <= 5e-3 && pe.rotation_deg <= 1.0;
+        (!ok).then(|| {
+            format!(
+                "{name}, {what}: {} (stages {order:?}, {:.2} mm, {:.3} deg)",
+                r.reason.detail,
+                pe.translation_m * 1e3,
+                pe.rotation_deg
+            )
+        })
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     assert!(failures.is_empty(), "variations that failed: {failures:#?}");
 }
 
