@@ -118,6 +118,40 @@ pub struct DiskMorph {
     ring: Vec<u8>,
     /// Ring offsets of the chord rows that one output row combines (reused per row).
     sources: Vec<usize>,
+    /// The same for the output rows whose `2 dmax + 1` chord rows all lie in the frame, per
+    /// ring slot of the output row (no per-row work, no division).
+    interior: Vec<usize>,
+    /// Ring slots of the next row in and the next row out (rows come in order).
+    push_slot: usize,
+    pop_slot: usize,
+}
+
+/// The ring offsets of the chord rows of an output row in ring slot `slot`, `2 dmax + 1` of
+/// them, for every slot: rows `y - d` and `y + d` are `d` slots before and after, modulo the
+/// ring of `2 dmax + 1` rows of `width_of_d.len()` chord rows of `stride` bytes.
+pub(crate) fn interior_sources(
+    dmax: usize,
+    width_of_d: &[usize],
+    nw: usize,
+    stride: usize,
+) -> Vec<usize> {
+    let ring_rows = 2 * dmax + 1;
+    let mut out = Vec::with_capacity(ring_rows * ring_rows);
+    for slot in 0..ring_rows {
+        for (d, &k) in width_of_d.iter().enumerate() {
+            out.push((((slot + ring_rows - d) % ring_rows) * nw + k) * stride);
+            if d > 0 {
+                out.push((((slot + d) % ring_rows) * nw + k) * stride);
+            }
+        }
+    }
+    out
+}
+
+/// `slot + 1` modulo `ring_rows`, without a division.
+#[inline(always)]
+pub(crate) fn next_slot(slot: usize, ring_rows: usize) -> usize {
+    if slot + 1 == ring_rows { 0 } else { slot + 1 }
 }
 
 impl DiskMorph {
@@ -134,6 +168,7 @@ impl DiskMorph {
         let top = usize::BITS - 1 - (2 * pad + 1).leading_zeros();
         let levels = (0..=top).map(|_| vec![0u8; padded_len]).collect();
         let ring = vec![0u8; (2 * dmax + 1) * widths.len() * width];
+        let interior = interior_sources(dmax, &width_of_d, widths.len(), width);
         Self {
             width,
             height,
@@ -144,6 +179,9 @@ impl DiskMorph {
             levels,
             ring,
             sources: Vec::with_capacity(2 * dmax + 1),
+            interior,
+            push_slot: 0,
+            pop_slot: 0,
         }
     }
 
@@ -171,7 +209,9 @@ impl DiskMorph {
             combine_into::<L>(&mut upper[0][..n], &prev[..n], &prev[step..step + n]);
         }
         let nw = self.widths.len();
-        let slot = z % (2 * self.dmax + 1);
+        let slot = self.push_slot;
+        self.push_slot = next_slot(slot, 2 * self.dmax + 1);
+        debug_assert_eq!(slot, z % (2 * self.dmax + 1));
         for (i, &cw) in self.widths.iter().enumerate() {
             let span = 2 * cw + 1;
             let k = (usize::BITS - 1 - span.leading_zeros()) as usize;
@@ -187,14 +227,32 @@ impl DiskMorph {
     #[inline(always)]
     fn output_row<L: Lattice>(&mut self, y: usize, out: &mut [u8]) {
         let (w, nw, ring_rows) = (self.width, self.widths.len(), 2 * self.dmax + 1);
+        let slot = self.pop_slot;
+        self.pop_slot = next_slot(slot, ring_rows);
+        debug_assert_eq!(slot, y % ring_rows);
+        if y >= self.dmax && y + self.dmax < self.height {
+            let sources = &self.interior[slot * ring_rows..][..ring_rows];
+            combine_rows::<L>(&self.ring, sources, w, out);
+            return;
+        }
         self.sources.clear();
         for d in 0..=self.dmax {
             let k = self.width_of_d[d];
             if d <= y {
-                self.sources.push((((y - d) % ring_rows) * nw + k) * w);
+                let at = if slot >= d {
+                    slot - d
+                } else {
+                    slot + ring_rows - d
+                };
+                self.sources.push((at * nw + k) * w);
             }
             if d > 0 && y + d < self.height {
-                self.sources.push((((y + d) % ring_rows) * nw + k) * w);
+                let at = if slot + d < ring_rows {
+                    slot + d
+                } else {
+                    slot + d - ring_rows
+                };
+                self.sources.push((at * nw + k) * w);
             }
         }
         combine_rows::<L>(&self.ring, &self.sources, w, out);
@@ -206,6 +264,7 @@ impl DiskMorph {
         let (w, h) = (self.width, self.height);
         debug_assert_eq!(src.len(), w * h);
         debug_assert_eq!(dst.len(), w * h);
+        (self.push_slot, self.pop_slot) = (0, 0);
         for z in 0..h {
             self.chord_rows::<L>(&src[z * w..][..w], z);
             if z >= self.dmax {
@@ -241,7 +300,17 @@ fn combine_rows<L: Lattice>(ring: &[u8], sources: &[usize], w: usize, out: &mut 
         }
     };
     while k + 8 <= sources.len() {
-        let r: [&[u8]; 8] = std::array::from_fn(|i| row(k + i));
+        // Spelled out: `array::from_fn` here was not inlined (a call per output row).
+        let r: [&[u8]; 8] = [
+            row(k),
+            row(k + 1),
+            row(k + 2),
+            row(k + 3),
+            row(k + 4),
+            row(k + 5),
+            row(k + 6),
+            row(k + 7),
+        ];
         let pairs = r[0].iter().zip(r[1]).zip(r[2].iter().zip(r[3]));
         let pairs2 = r[4].iter().zip(r[5]).zip(r[6].iter().zip(r[7]));
         for ((o, ((&a, &b), (&c, &d))), ((&e, &f), (&g, &h))) in

@@ -97,6 +97,10 @@ pub struct BitDiskMorph {
     tmp: Vec<u64>,
     ring: Vec<u64>,
     sources: Vec<usize>,
+    /// Ring offsets of interior output rows per ring slot (see the grayscale twin).
+    interior: Vec<usize>,
+    push_slot: usize,
+    pop_slot: usize,
 }
 
 impl BitDiskMorph {
@@ -121,13 +125,16 @@ impl BitDiskMorph {
             words,
             dmax,
             widths,
-            width_of_d,
             pad,
             fill_and,
             levels: (0..=top).map(|_| vec![0u64; padded_words]).collect(),
             tmp: vec![0u64; padded_words],
             ring: vec![0u64; (2 * dmax + 1) * nwidths * words],
             sources: Vec::with_capacity(2 * dmax + 1),
+            interior: super::closing::interior_sources(dmax, &width_of_d, nwidths, words),
+            push_slot: 0,
+            pop_slot: 0,
+            width_of_d,
         }
     }
 
@@ -152,7 +159,9 @@ impl BitDiskMorph {
             }
         }
         let nw = self.widths.len();
-        let slot = z % (2 * self.dmax + 1);
+        let slot = self.push_slot;
+        self.push_slot = super::closing::next_slot(slot, 2 * self.dmax + 1);
+        debug_assert_eq!(slot, z % (2 * self.dmax + 1));
         for (i, &cw) in self.widths.iter().enumerate() {
             let span = 2 * cw + 1;
             let k = (usize::BITS - 1 - span.leading_zeros()) as usize;
@@ -173,18 +182,36 @@ impl BitDiskMorph {
     #[inline(always)]
     fn output_row<L: BitLattice>(&mut self, y: usize, out: &mut [u64]) {
         let (words, nw, ring_rows) = (self.words, self.widths.len(), 2 * self.dmax + 1);
-        self.sources.clear();
-        for d in 0..=self.dmax {
-            let k = self.width_of_d[d];
-            if d <= y {
-                self.sources.push((((y - d) % ring_rows) * nw + k) * words);
+        let slot = self.pop_slot;
+        self.pop_slot = super::closing::next_slot(slot, ring_rows);
+        debug_assert_eq!(slot, y % ring_rows);
+        let sources = if y >= self.dmax && y + self.dmax < self.height {
+            &self.interior[slot * ring_rows..][..ring_rows]
+        } else {
+            self.sources.clear();
+            for d in 0..=self.dmax {
+                let k = self.width_of_d[d];
+                if d <= y {
+                    let at = if slot >= d {
+                        slot - d
+                    } else {
+                        slot + ring_rows - d
+                    };
+                    self.sources.push((at * nw + k) * words);
+                }
+                if d > 0 && y + d < self.height {
+                    let at = if slot + d < ring_rows {
+                        slot + d
+                    } else {
+                        slot + d - ring_rows
+                    };
+                    self.sources.push((at * nw + k) * words);
+                }
             }
-            if d > 0 && y + d < self.height {
-                self.sources.push((((y + d) % ring_rows) * nw + k) * words);
-            }
-        }
+            &self.sources[..]
+        };
         out.fill(L::FILL);
-        for &o in &self.sources {
+        for &o in sources {
             for (a, &s) in out.iter_mut().zip(&self.ring[o..o + words]) {
                 *a = L::op(*a, s);
             }
@@ -196,6 +223,7 @@ impl BitDiskMorph {
     #[inline(always)]
     pub fn apply<L: BitLattice>(&mut self, src: &BitMask, dst: &mut BitMask) {
         let h = self.height;
+        (self.push_slot, self.pop_slot) = (0, 0);
         for z in 0..h {
             self.chord_rows::<L>(src.row(z), z);
             if z >= self.dmax {
@@ -237,7 +265,7 @@ mod tests {
                 seed ^= seed << 13;
                 seed ^= seed >> 17;
                 seed ^= seed << 5;
-                image::Luma([if seed % 3 != 0 { 255 } else { 0 }])
+                image::Luma([if !seed.is_multiple_of(3) { 255 } else { 0 }])
             });
             let src = BitMask::from_gray(&img);
             let (mut tmp, mut dst) = (src.clone(), src.clone());
