@@ -56,13 +56,19 @@ pub fn gain_table(sum: u64, pixels: u64) -> Result<GainTable, VisionError> {
 #[derive(Debug, Clone)]
 pub struct SumHistogram {
     bins: Box<[[u32; 512]; 4]>,
+    /// `I + C` of a piece of the frame, four u16 sums per word (one load per four pixels).
+    sums: Box<[u64; SUM_WORDS]>,
     total: [u64; 511],
 }
+
+/// Words of sums per piece (4 pixels each).
+const SUM_WORDS: usize = 512;
 
 impl Default for SumHistogram {
     fn default() -> Self {
         Self {
             bins: Box::new([[0; 512]; 4]),
+            sums: Box::new([0; SUM_WORDS]),
             total: [0; 511],
         }
     }
@@ -79,16 +85,27 @@ impl SumHistogram {
                 b.fill(0);
             }
             let [h0, h1, h2, h3] = &mut *self.bins;
-            let mut i4 = ib.chunks_exact(4);
-            let mut c4 = cb.chunks_exact(4);
-            for (i, c) in (&mut i4).zip(&mut c4) {
-                h0[usize::from(i[0]) + usize::from(c[0])] += 1;
-                h1[usize::from(i[1]) + usize::from(c[1])] += 1;
-                h2[usize::from(i[2]) + usize::from(c[2])] += 1;
-                h3[usize::from(i[3]) + usize::from(c[3])] += 1;
-            }
-            for (&i, &c) in i4.remainder().iter().zip(c4.remainder()) {
-                h0[usize::from(i) + usize::from(c)] += 1;
+            // The sums of a piece first (vectorized widening adds), then one load per four
+            // bin indices; `& 511` is a no-op (s <= 510) that drops the bounds checks.
+            let piece = 4 * SUM_WORDS;
+            for (ip, cp) in ib.chunks(piece).zip(cb.chunks(piece)) {
+                let n = ip.len();
+                let sums: &mut [u16] = bytemuck::cast_slice_mut(&mut self.sums[..]);
+                for ((s, &i), &c) in sums[..n].iter_mut().zip(ip).zip(cp) {
+                    *s = u16::from(i) + u16::from(c);
+                }
+                // Each u16 lane of a word is one pixel's sum (which lane is which pixel
+                // depends on the byte order, which a histogram does not care about).
+                for &v in &self.sums[..n / 4] {
+                    h0[(v & 511) as usize] += 1;
+                    h1[((v >> 16) & 511) as usize] += 1;
+                    h2[((v >> 32) & 511) as usize] += 1;
+                    h3[((v >> 48) & 511) as usize] += 1;
+                }
+                let sums: &[u16] = bytemuck::cast_slice(&self.sums[..]);
+                for &q in &sums[n / 4 * 4..n] {
+                    h0[usize::from(q) & 511] += 1;
+                }
             }
             for (s, t) in self.total.iter_mut().enumerate() {
                 *t += u64::from(h0[s]) + u64::from(h1[s]) + u64::from(h2[s]) + u64::from(h3[s]);
