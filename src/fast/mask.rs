@@ -109,10 +109,10 @@ pub(crate) fn low_bits(n: usize) -> u64 {
 /// Zeroes the bits of a row past `width`.
 #[inline(always)]
 pub(crate) fn clear_tail(row: &mut [u64], width: usize) {
-    if width % 64 != 0 {
-        if let Some(last) = row.last_mut() {
-            *last &= low_bits(width % 64);
-        }
+    if !width.is_multiple_of(64)
+        && let Some(last) = row.last_mut()
+    {
+        *last &= low_bits(width % 64);
     }
 }
 

@@ -206,8 +206,8 @@ impl FrameSlot {
         };
         let image = dims.words() * 4;
         let img = U::STORAGE | U::COPY_SRC | U::COPY_DST;
-        let raw =
-            (dims.width % 4 != 0).then(|| buf("raw", dims.raw_bytes(), U::STORAGE | U::COPY_DST));
+        let raw = (!dims.width.is_multiple_of(4))
+            .then(|| buf("raw", dims.raw_bytes(), U::STORAGE | U::COPY_DST));
         let input = buf("input", image, img);
         let tmp = buf("tmp", image, img);
         let closed = buf("closed", image, img);

@@ -673,10 +673,10 @@ pub fn simulate(
         }
         last_frame = Some(frame);
     }
-    if !opts.skip_frames {
-        if let Some(fr) = &last_frame {
-            frames.push(("final".into(), fr.image.clone()));
-        }
+    if !opts.skip_frames
+        && let Some(fr) = &last_frame
+    {
+        frames.push(("final".into(), fr.image.clone()));
     }
     let target_outline = scene.target.iter().map(|p| [p.x, p.y, p.z]).collect();
     Ok(RunResult {
