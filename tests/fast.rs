@@ -1,6 +1,7 @@
 //! The fast CPU front end equals the reference bit for bit (REFERENCE.md 2): every stage image,
 //! the gain table, the threshold and the exact moments, on property-test corpora and on held-out
-//! 640x480 frames; and in steady state it allocates nothing.
+//! 640x480 frames, with the kernels of every instruction set the CPU has; and in steady state it
+//! allocates nothing.
 
 use ibvs::fast::{FastExtractor, FrameProcessor, Isa};
 use ibvs::vision::{self, FeatureExtractor, Params, Polarity, ReferenceExtractor};
@@ -113,6 +114,7 @@ fn frame(w: u32, h: u32, kind: Kind, seed: u64) -> GrayImage {
 /// Every output of the fast path equals the reference's, errors included.
 fn check(img: &GrayImage, params: Params, isa: Isa) -> Result<(), TestCaseError> {
     let mut fast = FastExtractor::with_params(params).with_isa(isa);
+    prop_assert_eq!(fast.isa(), isa, "instruction set in use");
     let mut reference = ReferenceExtractor { params };
     let (f, r) = (fast.stages(img), reference.stages(img));
     match (&f, &r) {
@@ -145,8 +147,9 @@ fn kinds() -> impl Strategy<Value = Kind> {
     ]
 }
 
+/// Every instruction set this CPU supports.
 fn isas() -> impl Strategy<Value = Isa> {
-    prop_oneof![Just(Isa::Baseline), Just(Isa::detect())]
+    proptest::sample::select(Isa::supported().collect::<Vec<_>>())
 }
 
 proptest! {
@@ -161,6 +164,17 @@ proptest! {
     ) {
         let polarity = if light { Polarity::Light } else { Polarity::Dark };
         check(&frame(w, h, kind, seed), Params { radius: r, speckle_radius: rs, polarity }, isa)?;
+    }
+
+    /// Frames up to 700 wide: rows of many vectors of every width (16, 32, 64 bytes) with
+    /// remainders, and bit rows of many words.
+    #[test]
+    fn fast_equals_reference_on_wide_frames(
+        w in 60u32..=700, h in 1u32..=16, r in 0u32..=20, rs in 0u32..=4,
+        kind in kinds(), seed in any::<u64>(), isa in isas(),
+    ) {
+        let params = Params { radius: r, speckle_radius: rs, ..Params::default() };
+        check(&frame(w, h, kind, seed), params, isa)?;
     }
 
     /// Degenerate shapes with large radii.
@@ -179,7 +193,7 @@ proptest! {
 fn fast_equals_reference_on_held_out_640x480_frames() {
     for (seed, kind) in [(9001, Kind::Object), (9002, Kind::Noise)] {
         let img = frame(640, 480, kind, seed);
-        for isa in [Isa::Baseline, Isa::detect()] {
+        for isa in Isa::supported() {
             check(&img, Params::default(), isa).unwrap();
         }
     }

@@ -19,23 +19,55 @@ pub enum Isa {
     Baseline,
     /// AVX2 with BMI1/2, POPCNT and LZCNT (x86_64, detected at run time).
     Avx2,
+    /// AVX-512 F/BW/VL/DQ/VBMI on top of [`Isa::Avx2`] (x86_64, detected at run time): the
+    /// same kernels on 64-byte vectors.
+    Avx512,
 }
 
 impl Isa {
-    /// The best instruction set this CPU supports.
-    pub fn detect() -> Self {
+    /// Every instruction set, from the baseline up.
+    pub const ALL: [Isa; 3] = [Isa::Baseline, Isa::Avx2, Isa::Avx512];
+
+    /// Whether this CPU runs the kernels of `self`.
+    pub fn is_supported(self) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("bmi1")
-                && std::arch::is_x86_feature_detected!("bmi2")
-                && std::arch::is_x86_feature_detected!("popcnt")
-                && std::arch::is_x86_feature_detected!("lzcnt")
-            {
-                return Isa::Avx2;
+            use std::arch::is_x86_feature_detected as has;
+            let avx2 =
+                has!("avx2") && has!("bmi1") && has!("bmi2") && has!("popcnt") && has!("lzcnt");
+            match self {
+                Isa::Baseline => true,
+                Isa::Avx2 => avx2,
+                Isa::Avx512 => {
+                    avx2 && has!("avx512f")
+                        && has!("avx512bw")
+                        && has!("avx512vl")
+                        && has!("avx512dq")
+                        && has!("avx512vbmi")
+                }
             }
         }
-        Isa::Baseline
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self == Isa::Baseline
+        }
+    }
+
+    /// The instruction sets this CPU supports, from the baseline up.
+    pub fn supported() -> impl Iterator<Item = Isa> {
+        Isa::ALL.into_iter().filter(|isa| isa.is_supported())
+    }
+
+    /// The instruction set used by default: AVX2 where the CPU has it, else the baseline.
+    /// [`Isa::Avx512`] is not the default: on the AMD Zen 4 this was measured on, which splits
+    /// 512-bit operations in two, it was no faster (see `benches/RESULTS.md`); choose it with
+    /// [`FastExtractor::with_isa`].
+    pub fn detect() -> Self {
+        if Isa::Avx2.is_supported() {
+            Isa::Avx2
+        } else {
+            Isa::Baseline
+        }
     }
 }
 
@@ -113,6 +145,22 @@ unsafe fn run_frame_avx2(
     run_frame(b, params, px)
 }
 
+/// [`run_frame`] compiled for AVX-512 (the compiler's vectors become 64 bytes wide).
+///
+/// # Safety
+/// The CPU must support every feature of [`Isa::Avx512`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(
+    enable = "avx2,bmi1,bmi2,popcnt,lzcnt,avx512f,avx512bw,avx512vl,avx512dq,avx512vbmi"
+)]
+unsafe fn run_frame_avx512(
+    b: &mut Buffers,
+    params: &Params,
+    px: &[u8],
+) -> Result<Outcome, VisionError> {
+    run_frame(b, params, px)
+}
+
 /// The fast CPU front end (REFERENCE.md 2): closing by the union of chords, fused gain and
 /// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
 ///
@@ -157,7 +205,7 @@ impl FastExtractor {
     /// Uses the kernels of `isa` if this CPU supports it, else keeps the detected ones (for
     /// comparing instruction sets).
     pub fn with_isa(mut self, isa: Isa) -> Self {
-        if isa == Isa::Baseline || Isa::detect() == isa {
+        if isa.is_supported() {
             self.isa = isa;
         }
         self
@@ -212,6 +260,9 @@ impl FastExtractor {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Isa::Avx2` is only chosen when the CPU reports every feature it enables.
             Isa::Avx2 => unsafe { run_frame_avx2(b, &params, px) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx512` is only chosen when the CPU reports every feature it enables.
+            Isa::Avx512 => unsafe { run_frame_avx512(b, &params, px) },
             _ => run_frame(b, &params, px),
         }?;
         Ok((out, b))
