@@ -112,7 +112,8 @@ pub struct DiskMorph {
     width_of_d: Vec<usize>,
     /// Row padding on each side: the largest width.
     pad: usize,
-    /// Sparse-table levels of the padded row, each of length `width + 2 pad`.
+    /// Sparse-table levels of the padded row, each of length `width + 2 pad` (level 0 is the row
+    /// itself, read in place: its buffer stays unused).
     levels: Vec<Vec<u8>>,
     /// The chord-maxima rows of the last `2 dmax + 1` frame rows, one per distinct width.
     ring: Vec<u8>,
@@ -194,14 +195,17 @@ impl DiskMorph {
     #[inline(always)]
     fn chord_rows<L: Lattice>(&mut self, row: &[u8], z: usize) {
         let (w, pad) = (self.width, self.pad);
-        {
-            let base = &mut self.levels[0];
-            base[..pad].fill(L::ID);
-            base[pad..pad + w].copy_from_slice(row);
-            base[pad + w..].fill(L::ID);
-        }
         let len = w + 2 * pad;
-        for k in 1..self.levels.len() {
+        // Level 1 straight from the row (the padded row itself is never written): entry `t`
+        // is the op over padded entries `t, t + 1`, so entry `pad - 1 + x` covers columns
+        // `x - 1, x`. Its identity entries beyond were set by `apply`.
+        if self.levels.len() > 1 {
+            let l1 = &mut self.levels[1];
+            l1[pad - 1] = row[0];
+            combine_into::<L>(&mut l1[pad..pad + w - 1], &row[..w - 1], &row[1..]);
+            l1[pad + w - 1] = row[w - 1];
+        }
+        for k in 2..self.levels.len() {
             let step = 1usize << (k - 1);
             let (lower, upper) = self.levels.split_at_mut(k);
             let prev = &lower[k - 1];
@@ -215,10 +219,15 @@ impl DiskMorph {
         for (i, &cw) in self.widths.iter().enumerate() {
             let span = 2 * cw + 1;
             let k = (usize::BITS - 1 - span.leading_zeros()) as usize;
+            let out = &mut self.ring[(slot * nw + i) * w..][..w];
+            if k == 0 {
+                // Width 0: the row itself.
+                combine_into::<L>(out, row, row);
+                continue;
+            }
             let lvl = &self.levels[k];
             let a = &lvl[pad - cw..pad - cw + w];
             let b = &lvl[pad + cw + 1 - (1 << k)..][..w];
-            let out = &mut self.ring[(slot * nw + i) * w..][..w];
             combine_into::<L>(out, a, b);
         }
     }
@@ -265,6 +274,12 @@ impl DiskMorph {
         debug_assert_eq!(src.len(), w * h);
         debug_assert_eq!(dst.len(), w * h);
         (self.push_slot, self.pop_slot) = (0, 0);
+        // The identity around every row (the in-image-only border rule): level 1's entries
+        // that see only padding.
+        if let Some(l1) = self.levels.get_mut(1) {
+            l1[..self.pad - 1].fill(L::ID);
+            l1[self.pad + w..].fill(L::ID);
+        }
         for z in 0..h {
             self.chord_rows::<L>(&src[z * w..][..w], z);
             if z >= self.dmax {

@@ -55,7 +55,10 @@ fn shift_down(src: &[u64], off: usize, dst: &mut [u64]) {
             dst[full] = s[full] >> b;
         }
     }
-    dst[n..].fill(0);
+    if n < dst.len() {
+        // (Tested first: a call to `memset` for nothing costs more than the shift.)
+        dst[n..].fill(0);
+    }
 }
 
 /// `dst` bit `i` = `src` bit `i - off` (0 below `off`).
