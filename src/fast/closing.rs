@@ -155,6 +155,42 @@ pub(crate) fn next_slot(slot: usize, ring_rows: usize) -> usize {
     if slot + 1 == ring_rows { 0 } else { slot + 1 }
 }
 
+/// Fills `sources` with the ring offsets of the chord rows that output row `y` combines when
+/// some of the rows `y - dmax ..= y + dmax` lie outside the frame (those are skipped: the
+/// in-image-only border rule). `width_of_d` is [`ChordLayout::width_of_d`] (`dmax + 1`
+/// entries), `nw` the number of distinct widths, `slot` row `y`'s ring slot and `row_len` the
+/// length of one chord row in the ring (pixels or words). Shared by the gray and the bit-packed
+/// morphology.
+#[inline(always)]
+pub(crate) fn border_sources(
+    sources: &mut Vec<usize>,
+    width_of_d: &[usize],
+    nw: usize,
+    (y, slot, height): (usize, usize, usize),
+    row_len: usize,
+) {
+    let ring_rows = 2 * width_of_d.len() - 1;
+    sources.clear();
+    for (d, &k) in width_of_d.iter().enumerate() {
+        if d <= y {
+            let at = if slot >= d {
+                slot - d
+            } else {
+                slot + ring_rows - d
+            };
+            sources.push((at * nw + k) * row_len);
+        }
+        if d > 0 && y + d < height {
+            let at = if slot + d < ring_rows {
+                slot + d
+            } else {
+                slot + d - ring_rows
+            };
+            sources.push((at * nw + k) * row_len);
+        }
+    }
+}
+
 impl DiskMorph {
     /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
     pub fn new(width: usize, height: usize, r: u32) -> Self {
@@ -244,26 +280,13 @@ impl DiskMorph {
             combine_rows::<L>(&self.ring, sources, w, out);
             return;
         }
-        self.sources.clear();
-        for d in 0..=self.dmax {
-            let k = self.width_of_d[d];
-            if d <= y {
-                let at = if slot >= d {
-                    slot - d
-                } else {
-                    slot + ring_rows - d
-                };
-                self.sources.push((at * nw + k) * w);
-            }
-            if d > 0 && y + d < self.height {
-                let at = if slot + d < ring_rows {
-                    slot + d
-                } else {
-                    slot + d - ring_rows
-                };
-                self.sources.push((at * nw + k) * w);
-            }
-        }
+        border_sources(
+            &mut self.sources,
+            &self.width_of_d,
+            nw,
+            (y, slot, self.height),
+            w,
+        );
         combine_rows::<L>(&self.ring, &self.sources, w, out);
     }
 

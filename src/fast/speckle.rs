@@ -191,26 +191,13 @@ impl BitDiskMorph {
         let sources = if y >= self.dmax && y + self.dmax < self.height {
             &self.interior[slot * ring_rows..][..ring_rows]
         } else {
-            self.sources.clear();
-            for d in 0..=self.dmax {
-                let k = self.width_of_d[d];
-                if d <= y {
-                    let at = if slot >= d {
-                        slot - d
-                    } else {
-                        slot + ring_rows - d
-                    };
-                    self.sources.push((at * nw + k) * words);
-                }
-                if d > 0 && y + d < self.height {
-                    let at = if slot + d < ring_rows {
-                        slot + d
-                    } else {
-                        slot + d - ring_rows
-                    };
-                    self.sources.push((at * nw + k) * words);
-                }
-            }
+            super::closing::border_sources(
+                &mut self.sources,
+                &self.width_of_d,
+                nw,
+                (y, slot, self.height),
+                words,
+            );
             &self.sources[..]
         };
         out.fill(L::FILL);
