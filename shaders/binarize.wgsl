@@ -1,22 +1,7 @@
 // Binarization with Otsu's threshold (REFERENCE.md 2.5), equal to `vision::binarize`:
 // 255 where the pixel is object (E <= t for a dark object, E > t for a light one), else 0.
 // The speckle opening that follows reuses morph.wgsl on this mask.
-// Keep in sync with `src/gpu/params.rs` (`Params`): same fields, same order, all u32.
-struct Params {
-    width: u32,
-    height: u32,
-    // Words (4 pixels each) per row of the strided images.
-    stride: u32,
-    // Disk radius of the morphology pass that reads this copy of the struct.
-    radius: u32,
-    threshold: u32,
-    // 0: the object is dark (E <= t), 1: light (E > t).
-    polarity: u32,
-    // Workgroups of the sum and histogram passes (1024 words each).
-    groups: u32,
-    // Moment tiles (16x16 pixels) per row.
-    tiles_x: u32,
-}
+// `struct Params` comes from params.wgsl, prepended to this source.
 
 @group(0) @binding(0) var<uniform> params: Params;
 

@@ -1,21 +1,6 @@
 // Frame layout: the upload is the frame's raw bytes (4 pixels per u32, rows back to back); the
 // other passes use rows padded to whole words, so a thread writes one word of one row.
-// Keep in sync with `src/gpu/params.rs` (`Params`): same fields, same order, all u32.
-struct Params {
-    width: u32,
-    height: u32,
-    // Words (4 pixels each) per row of the strided images.
-    stride: u32,
-    // Disk radius of the morphology pass that reads this copy of the struct.
-    radius: u32,
-    threshold: u32,
-    // 0: the object is dark (E <= t), 1: light (E > t).
-    polarity: u32,
-    // Workgroups of the sum and histogram passes (1024 words each).
-    groups: u32,
-    // Moment tiles (16x16 pixels) per row.
-    tiles_x: u32,
-}
+// `struct Params` comes from params.wgsl, prepended to this source.
 
 @group(0) @binding(0) var<uniform> params: Params;
 

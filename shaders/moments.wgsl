@@ -6,22 +6,7 @@
 // Why u32 cannot overflow: s_pq <= (sum_{i<16} i^p) * (sum_{j<16} j^q), whose largest value over
 // p + q <= 6 is 16 * sum_{i<16} i^6 = 487,726,720 < 2^32 (checked by
 // `moments::tests::tile_sums_fit_u32`); every partial sum below is bounded by it too.
-// Keep in sync with `src/gpu/params.rs` (`Params`): same fields, same order, all u32.
-struct Params {
-    width: u32,
-    height: u32,
-    // Words (4 pixels each) per row of the strided images.
-    stride: u32,
-    // Disk radius of the morphology pass that reads this copy of the struct.
-    radius: u32,
-    threshold: u32,
-    // 0: the object is dark (E <= t), 1: light (E > t).
-    polarity: u32,
-    // Workgroups of the sum and histogram passes (1024 words each).
-    groups: u32,
-    // Moment tiles (16x16 pixels) per row.
-    tiles_x: u32,
-}
+// `struct Params` comes from params.wgsl, prepended to this source.
 
 @group(0) @binding(0) var<uniform> params: Params;
 

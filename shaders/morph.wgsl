@@ -2,22 +2,7 @@
 // REFERENCE.md 2.2), equal to `vision::closing`: only in-image pixels take part.
 // Erosion is computed as 255 - dilate(255 - I), which is exact for u8 and turns the erosion's
 // 255 border into the dilation's 0 border, so one loop serves both.
-// Keep in sync with `src/gpu/params.rs` (`Params`): same fields, same order, all u32.
-struct Params {
-    width: u32,
-    height: u32,
-    // Words (4 pixels each) per row of the strided images.
-    stride: u32,
-    // Disk radius of the morphology pass that reads this copy of the struct.
-    radius: u32,
-    threshold: u32,
-    // 0: the object is dark (E <= t), 1: light (E > t).
-    polarity: u32,
-    // Workgroups of the sum and histogram passes (1024 words each).
-    groups: u32,
-    // Moment tiles (16x16 pixels) per row.
-    tiles_x: u32,
-}
+// `struct Params` comes from params.wgsl, prepended to this source.
 
 @group(0) @binding(0) var<uniform> params: Params;
 

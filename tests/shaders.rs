@@ -1,5 +1,5 @@
-//! Every WGSL shader parses and validates with naga (no GPU needed), and each copy of the shared
-//! `Params` struct matches `ibvs::gpu::Params` field for field.
+//! Every WGSL shader parses and validates with naga (no GPU needed), and the `Params` struct it
+//! gets from `shaders/params.wgsl` matches `ibvs::gpu::Params` field for field.
 
 use ibvs::gpu;
 

@@ -1,23 +1,21 @@
 //! Dispatches `shaders/binarize.wgsl`: the Otsu mask for the frame's threshold.
 
-use super::{FrameDims, GpuContext, frame::Dispatch};
+use super::{
+    FrameDims, GpuContext,
+    frame::{Dispatch, Kernel},
+};
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/binarize.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("binarize.wgsl");
 
 /// The binarization pipeline.
 #[derive(Debug)]
-pub struct Binarize {
-    binarize: wgpu::ComputePipeline,
-}
+pub struct Binarize(Kernel);
 
 impl Binarize {
     /// Compiles the shader.
     pub fn new(ctx: &GpuContext) -> Self {
-        let m = ctx.module("binarize.wgsl", SOURCE);
-        Self {
-            binarize: ctx.pipeline(&m, "binarize"),
-        }
+        Self(Kernel::new(ctx, "binarize.wgsl", SOURCE, "binarize"))
     }
 
     /// Binarizes `src` into `dst` with `params.threshold` and `params.polarity`.
@@ -29,11 +27,7 @@ impl Binarize {
         src: &wgpu::Buffer,
         dst: &wgpu::Buffer,
     ) -> Dispatch {
-        Dispatch {
-            label: "binarize",
-            pipeline: self.binarize.clone(),
-            bind_group: ctx.bind(&self.binarize, &[(0, params), (1, src), (2, dst)]),
-            groups: dims.word_groups(),
-        }
+        self.0
+            .dispatch(ctx, &[params, src, dst], dims.word_groups())
     }
 }

@@ -136,6 +136,41 @@ pub struct Dispatch {
     pub groups: (u32, u32),
 }
 
+/// A compute pipeline of one entry point whose buffers are bound at `0, 1, 2, ...` in order:
+/// the shape of the layout, histogram, binarization and moment passes.
+#[derive(Debug)]
+pub struct Kernel {
+    label: &'static str,
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl Kernel {
+    /// Compiles entry point `entry` of `source` (the shader file `file`, for error messages).
+    pub fn new(ctx: &GpuContext, file: &str, source: &str, entry: &'static str) -> Self {
+        let module = ctx.module(file, source);
+        Self {
+            label: entry,
+            pipeline: ctx.pipeline(&module, entry),
+        }
+    }
+
+    /// The dispatch of `groups` workgroups with `buffers` bound at `0, 1, 2, ...`.
+    pub fn dispatch(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        groups: (u32, u32),
+    ) -> Dispatch {
+        let entries: Vec<(u32, &wgpu::Buffer)> = (0u32..).zip(buffers.iter().copied()).collect();
+        Dispatch {
+            label: self.label,
+            pipeline: self.pipeline.clone(),
+            bind_group: ctx.bind(&self.pipeline, &entries),
+            groups,
+        }
+    }
+}
+
 impl Dispatch {
     /// The same dispatch under another label.
     pub fn named(self, label: &'static str) -> Self {

@@ -3,8 +3,8 @@
 use super::{FrameDims, GpuContext, GpuError, frame::Dispatch};
 use crate::vision::Polarity;
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/gain.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("gain.wgsl");
 
 /// The sum, table and apply pipelines.
 #[derive(Debug)]

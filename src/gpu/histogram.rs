@@ -1,23 +1,21 @@
 //! Dispatches `shaders/histogram.wgsl`: the 256-bin histogram of the enhanced frame.
 
-use super::{FrameDims, GpuContext, frame::Dispatch};
+use super::{
+    FrameDims, GpuContext,
+    frame::{Dispatch, Kernel},
+};
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/histogram.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("histogram.wgsl");
 
 /// The histogram pipeline.
 #[derive(Debug)]
-pub struct Histogram {
-    histogram: wgpu::ComputePipeline,
-}
+pub struct Histogram(Kernel);
 
 impl Histogram {
     /// Compiles the shader.
     pub fn new(ctx: &GpuContext) -> Self {
-        let m = ctx.module("histogram.wgsl", SOURCE);
-        Self {
-            histogram: ctx.pipeline(&m, "histogram"),
-        }
+        Self(Kernel::new(ctx, "histogram.wgsl", SOURCE, "histogram"))
     }
 
     /// Adds the histogram of `src` into `hist` (cleared beforehand by the caller).
@@ -29,11 +27,6 @@ impl Histogram {
         src: &wgpu::Buffer,
         hist: &wgpu::Buffer,
     ) -> Dispatch {
-        Dispatch {
-            label: "histogram",
-            pipeline: self.histogram.clone(),
-            bind_group: ctx.bind(&self.histogram, &[(0, params), (1, src), (2, hist)]),
-            groups: (dims.groups, 1),
-        }
+        self.0.dispatch(ctx, &[params, src, hist], (dims.groups, 1))
     }
 }

@@ -1,23 +1,21 @@
 //! Dispatches `shaders/layout.wgsl`: raw frame bytes to the strided layout.
 
-use super::{FrameDims, GpuContext, frame::Dispatch};
+use super::{
+    FrameDims, GpuContext,
+    frame::{Dispatch, Kernel},
+};
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/layout.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("layout.wgsl");
 
 /// The unpack pipeline.
 #[derive(Debug)]
-pub struct Layout {
-    unpack: wgpu::ComputePipeline,
-}
+pub struct Layout(Kernel);
 
 impl Layout {
     /// Compiles the shader.
     pub fn new(ctx: &GpuContext) -> Self {
-        let m = ctx.module("layout.wgsl", SOURCE);
-        Self {
-            unpack: ctx.pipeline(&m, "unpack"),
-        }
+        Self(Kernel::new(ctx, "layout.wgsl", SOURCE, "unpack"))
     }
 
     /// The unpack dispatch from `raw` to `dst`.
@@ -29,11 +27,7 @@ impl Layout {
         raw: &wgpu::Buffer,
         dst: &wgpu::Buffer,
     ) -> Dispatch {
-        Dispatch {
-            label: "unpack",
-            pipeline: self.unpack.clone(),
-            bind_group: ctx.bind(&self.unpack, &[(0, params), (1, raw), (2, dst)]),
-            groups: dims.word_groups(),
-        }
+        self.0
+            .dispatch(ctx, &[params, raw, dst], dims.word_groups())
     }
 }

@@ -7,6 +7,17 @@
 //! [`crate::vision::otsu_threshold`], so the choice is the reference's by construction.
 //! The shaders use 32-bit integers only, so they also run where 64-bit shader integers do not.
 
+/// The WGSL source of `shaders/$file` with `shaders/params.wgsl` (the one `struct Params`)
+/// prepended.
+macro_rules! shader_source {
+    ($file:literal) => {
+        concat!(
+            include_str!("../../shaders/params.wgsl"),
+            include_str!(concat!("../../shaders/", $file))
+        )
+    };
+}
+
 pub mod binarize;
 pub mod context;
 pub mod error;

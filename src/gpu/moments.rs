@@ -7,28 +7,23 @@
 
 use super::{
     FrameDims, GpuContext,
-    frame::{Dispatch, MOMENT_COUNT, MOMENT_TILE},
+    frame::{Dispatch, Kernel, MOMENT_COUNT, MOMENT_TILE},
 };
 use crate::vision::{MAX_ORDER, RawMoments};
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/moments.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("moments.wgsl");
 
 const N: usize = MAX_ORDER + 1;
 
 /// The moments pipeline.
 #[derive(Debug)]
-pub struct Moments {
-    moments: wgpu::ComputePipeline,
-}
+pub struct Moments(Kernel);
 
 impl Moments {
     /// Compiles the shader.
     pub fn new(ctx: &GpuContext) -> Self {
-        let m = ctx.module("moments.wgsl", SOURCE);
-        Self {
-            moments: ctx.pipeline(&m, "moments"),
-        }
+        Self(Kernel::new(ctx, "moments.wgsl", SOURCE, "moments"))
     }
 
     /// Per-tile sums of `mask` into `tiles`.
@@ -40,12 +35,8 @@ impl Moments {
         mask: &wgpu::Buffer,
         tiles: &wgpu::Buffer,
     ) -> Dispatch {
-        Dispatch {
-            label: "moments",
-            pipeline: self.moments.clone(),
-            bind_group: ctx.bind(&self.moments, &[(0, params), (1, mask), (2, tiles)]),
-            groups: (dims.tiles_x.div_ceil(16), dims.tiles_y),
-        }
+        let groups = (dims.tiles_x.div_ceil(16), dims.tiles_y);
+        self.0.dispatch(ctx, &[params, mask, tiles], groups)
     }
 }
 

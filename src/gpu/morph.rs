@@ -3,8 +3,8 @@
 
 use super::{FrameDims, GpuContext, frame::Dispatch};
 
-/// WGSL source.
-pub const SOURCE: &str = include_str!("../../shaders/morph.wgsl");
+/// WGSL source (with `shaders/params.wgsl` prepended).
+pub const SOURCE: &str = shader_source!("morph.wgsl");
 
 /// Workgroup tile capacity in pixels (keep in sync with `TILE_CAP` in `morph.wgsl`).
 pub const TILE_CAP: u32 = 3840;

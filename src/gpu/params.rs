@@ -2,8 +2,8 @@
 
 /// Uniform parameters of a pass, one `u32` each.
 ///
-/// Keep in sync with `struct Params` at the top of every `shaders/*.wgsl` (same fields, same
-/// order); `tests/shaders.rs` checks each shader's copy against [`Params::FIELDS`].
+/// Keep in sync with `struct Params` in `shaders/params.wgsl` (same fields, same order), which is
+/// prepended to every shader; `tests/shaders.rs` checks it against [`Params::FIELDS`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params {
@@ -13,7 +13,7 @@ pub struct Params {
     pub height: u32,
     /// Words (4 pixels each) per row of the strided images.
     pub stride: u32,
-    /// Disk radius of the morphology pass that reads this copy.
+    /// Disk radius of the morphology pass that reads this buffer.
     pub radius: u32,
     /// Otsu's threshold `t`.
     pub threshold: u32,
