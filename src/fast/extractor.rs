@@ -8,7 +8,8 @@ use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
 use super::speckle::BitDiskMorph;
 use crate::vision::{
-    FeatureExtractor, FrameResult, GainTable, MAX_SIDE, Params, Stages, VisionError, otsu_threshold,
+    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, check_size,
+    otsu_threshold,
 };
 use image::GrayImage;
 
@@ -235,17 +236,8 @@ impl FastExtractor {
         height: u32,
         px: &[u8],
     ) -> Result<(Outcome, &Buffers), VisionError> {
+        check_size(width, height)?;
         let expected = width as usize * height as usize;
-        if width == 0 || height == 0 {
-            return Err(VisionError::EmptyImage { width, height });
-        }
-        if width > MAX_SIDE || height > MAX_SIDE {
-            return Err(VisionError::TooLarge {
-                width,
-                height,
-                max: MAX_SIDE,
-            });
-        }
         if px.len() != expected {
             return Err(VisionError::SizeMismatch {
                 width,

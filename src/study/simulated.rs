@@ -89,6 +89,23 @@ impl Prepared {
 }
 
 /// How a simulator run maps onto a study outcome.
+/// Runs `sc` on a fresh front end of `backend`, without keeping frames.
+fn simulate_quietly(
+    sc: &Scenario,
+    source: &Source,
+    backend: BackendKind,
+    max_iterations: Option<u32>,
+) -> Result<RunResult, String> {
+    let mut ex = backend::open(backend, sc.vision)
+        .map_err(|e| e.to_string())?
+        .extractor;
+    let opts = RunOptions {
+        max_iterations,
+        skip_frames: true,
+    };
+    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+}
+
 fn outcome(r: Result<RunResult, String>) -> Outcome {
     match r {
         Ok(r) => {
@@ -240,15 +257,7 @@ impl TrialRunner for SimRunner {
                 frame: PoseFrame::Target,
             };
             sc.sim.seed = seed;
-            let mut ex = backend::open(self.backend, sc.vision)
-                .map_err(|e| e.to_string())?
-                .extractor;
-            let opts = RunOptions {
-                max_iterations: self.max_iterations,
-                skip_frames: true,
-            };
-            simulate(&sc, &p.source, ex.as_mut(), &opts, &mut |_, _, _| {})
-                .map_err(|e| e.to_string())
+            simulate_quietly(&sc, &p.source, self.backend, self.max_iterations)
         })();
         outcome(r)
     }
@@ -369,17 +378,11 @@ impl OcclusionBench for SimOcclusion {
 
     fn run(&self, method: Method, occluded: bool) -> Outcome {
         let sc = self.variant(method, occluded);
-        let r = (|| -> Result<RunResult, String> {
-            let mut ex = backend::open(self.backend, sc.vision)
-                .map_err(|e| e.to_string())?
-                .extractor;
-            let opts = RunOptions {
-                max_iterations: self.max_iterations,
-                skip_frames: true,
-            };
-            simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {})
-                .map_err(|e| e.to_string())
-        })();
-        outcome(r)
+        outcome(simulate_quietly(
+            &sc,
+            &self.source,
+            self.backend,
+            self.max_iterations,
+        ))
     }
 }

@@ -20,6 +20,6 @@ pub use moments::{CentralMoments, MAX_ORDER, RawMoments};
 pub use otsu::{Polarity, binarize, histogram, otsu_threshold};
 pub use pipeline::{
     FeatureExtractor, FrameResult, MAX_SIDE, Params, ReferenceExtractor, Stages, check_frame_size,
-    preprocess,
+    check_size, preprocess,
 };
 pub use speckle::open_mask;

@@ -72,6 +72,11 @@ pub const MAX_SIDE: u32 = 1 << 15;
 /// ```
 pub fn check_frame_size(img: &GrayImage) -> Result<(), VisionError> {
     let (width, height) = img.dimensions();
+    check_size(width, height)
+}
+
+/// [`check_frame_size`] for a frame given by its size.
+pub fn check_size(width: u32, height: u32) -> Result<(), VisionError> {
     if width == 0 || height == 0 {
         return Err(VisionError::EmptyImage { width, height });
     }
