@@ -84,7 +84,7 @@ def pipeline_fast(img):
     return t, cv2.moments(m, binaryImage=True)
 
 def pipeline_exact(img):
-    # The exact integer gain of REFERENCE.md 2.3, as a 511-entry table on I + C.
+    # The exact integer gain of docs/reference.md 2.3, as a 511-entry table on I + C.
     c = cv2.morphologyEx(img, cv2.MORPH_CLOSE, K10)
     s = int(img.sum(dtype=np.uint64))
     table = np.minimum(255, (2 * 255 * N * S_IDX + s) // (2 * s)).astype(np.uint8)

@@ -1,5 +1,5 @@
 //! The `ibvs preprocess` and `ibvs features` commands, run as the built binary: outputs equal the
-//! library's exact stages (REFERENCE.md sections 2 and 3), and bad input gives one error line
+//! library's exact stages (docs/reference.md sections 2 and 3), and bad input gives one error line
 //! naming the file, a non-zero exit and no output.
 
 use ibvs::features::ThesisFeatures;

@@ -352,7 +352,7 @@ fn exact_features(target: &Target, pose: &Pose) -> [f64; 6] {
 
 #[test]
 fn controller_rows_match_the_kinematic_camera_finite_differences() {
-    // The rows the sequencer uses (REFERENCE.md section 3: Chaumette 2004 mu_ij rows, eq. 3.32,
+    // The rows the sequencer uses (docs/reference.md section 3: Chaumette 2004 mu_ij rows, eq. 3.32,
     // 3.35, 3.43, 3.51 derived again) against this file's camera integration, which fixes the
     // twist's sign convention: central differences of the features of an exactly projected polygon under small camera
     // twists, fronto-parallel (plane known exactly) and tilted.
@@ -400,7 +400,7 @@ fn controller_rows_match_the_kinematic_camera_finite_differences() {
                 );
             }
         }
-        // REFERENCE.md section 3: d sx / d wz = sy and d sy / d wz = -(sx - 0.1).
+        // docs/reference.md section 3: d sx / d wz = sy and d sy / d wz = -(sx - 0.1).
         let s = exact_features(&quad, &pose);
         assert!((j[(4, 5)] - s[5]).abs() < 1e-7 * (1.0 + s[5].abs()));
         assert!((j[(5, 5)] + (s[4] - 0.1)).abs() < 1e-7 * (1.0 + s[4].abs()));

@@ -1,4 +1,4 @@
-//! The fast CPU front end equals the reference bit for bit (REFERENCE.md 2): every stage image,
+//! The fast CPU front end equals the reference bit for bit (docs/reference.md 2): every stage image,
 //! the gain table, the threshold and the exact moments, on property-test corpora and on held-out
 //! 640x480 frames, with the kernels of every instruction set the CPU has; and in steady state it
 //! allocates nothing.

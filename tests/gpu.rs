@@ -1,4 +1,4 @@
-//! The GPU front end equals the CPU reference bit for bit (REFERENCE.md 2.2-2.6 and 3): the four
+//! The GPU front end equals the CPU reference bit for bit (docs/reference.md 2.2-2.6 and 3): the four
 //! stage images, the gain, Otsu's threshold (eq. 2.8/2.9) and every raw moment of eq. 3.1 up to
 //! order 6, on random frames of random sizes and on frames with the simulator's disturbances.
 //!
@@ -291,7 +291,7 @@ fn backend_gpu_opens_the_gpu() {
     assert!(opened.notice.unwrap_or_default().contains("GPU adapter"));
 }
 
-/// The GPU's gain table of eq. 2.7 (REFERENCE.md 2.3), built in 32-bit words, equals
+/// The GPU's gain table of eq. 2.7 (docs/reference.md 2.3), built in 32-bit words, equals
 /// `GainTable::from_sum` for every entry, including pixel sums above 2^32 (carries between
 /// the words) and pixel counts near 2^32.
 #[test]

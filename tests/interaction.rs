@@ -2,7 +2,7 @@
 //! polygon moments (Green's theorem) of a projected 3-D polygon, fronto-parallel and tilted.
 //!
 //! The camera moves by a small screw `h (v, w)` (camera frame): a fixed point goes to
-//! `R(h w)^T (P - h v)`, whose derivative at 0 is `-v - w x P` (REFERENCE.md section 1).
+//! `R(h w)^T (P - h v)`, whose derivative at 0 is `-v - w x P` (docs/reference.md section 1).
 //! Each row must agree to a relative error <= 1e-6 (error over the row's largest entry).
 
 use ibvs::features::interaction::{self, NormalizedMoments};
@@ -288,7 +288,7 @@ fn tahri_set_rows_match_finite_differences_both_pairs() {
 #[test]
 fn tahri_xn_row_is_the_chain_rule_not_visps_dense_formula() {
     // ViSP's dense Xnvx = -An C - A Xn - B Yn; the chain rule (and the numbers) give
-    // -An C - A Xn / 2 - B Yn (REFERENCE.md section 3).
+    // -An C - A Xn / 2 - B Yn (docs/reference.md section 3).
     let scene = Scene::new(&visp_polygon(), [-0.1, -0.1, 1.5], [-20.0, -20.0, -30.0]);
     let m = scene.normalized();
     let p = scene.plane();

@@ -1,12 +1,12 @@
 //! Property tests of every CPU reference stage against naive, obviously correct versions
-//! (REFERENCE.md sections 2 and 3), against closed-form moments, and against `imageproc`.
+//! (docs/reference.md sections 2 and 3), against closed-form moments, and against `imageproc`.
 //!
-//! Where `imageproc` and REFERENCE.md differ:
+//! Where `imageproc` and docs/reference.md differ:
 //! - `grayscale_close` with `Mask::disk(r)` is the same operation (the same disk, the same
 //!   in-image-only border rule), but only for `r <= 255`.
 //! - `otsu_level` compares the between-class variances in `f64`, so on exact ties or near ties
 //!   its choice may differ from the exact smallest-`t` rule; it returns 0 for a histogram with a
-//!   single level, where REFERENCE.md 2.4 has no threshold (an error).
+//!   single level, where docs/reference.md 2.4 has no threshold (an error).
 
 use ibvs::features::ThesisFeatures;
 use ibvs::vision::{
@@ -161,12 +161,12 @@ fn config(cases: u32) -> ProptestConfig {
     ProptestConfig::with_cases(cases)
 }
 
-// ---------------------------------------------------------------- stages (REFERENCE.md 2)
+// ---------------------------------------------------------------- stages (docs/reference.md 2)
 
 proptest! {
     #![proptest_config(config(96))]
 
-    /// REFERENCE.md 2.2: dilation, erosion and closing with disk(r), including r larger than the
+    /// docs/reference.md 2.2: dilation, erosion and closing with disk(r), including r larger than the
     /// frame, equal the definitions.
     #[test]
     fn closing_equals_the_naive_disk_closing(img in frame(14), r in 0u32..20) {
@@ -175,7 +175,7 @@ proptest! {
         prop_assert_eq!(close(&img, r), naive_close(&img, r));
     }
 
-    /// REFERENCE.md 2.2: the closing is extensive (C >= I) and idempotent.
+    /// docs/reference.md 2.2: the closing is extensive (C >= I) and idempotent.
     #[test]
     fn closing_is_extensive_and_idempotent(img in frame(16), r in 0u32..6) {
         let c = close(&img, r);
@@ -183,14 +183,14 @@ proptest! {
         prop_assert_eq!(close(&c, r), c);
     }
 
-    /// REFERENCE.md 2.2: `imageproc::grayscale_close` with `Mask::disk(r)` is the same closing.
+    /// docs/reference.md 2.2: `imageproc::grayscale_close` with `Mask::disk(r)` is the same closing.
     #[test]
     fn closing_agrees_with_imageproc(img in frame(24), r in 0u8..12) {
         let mask = imageproc::morphology::Mask::disk(r);
         prop_assert_eq!(close(&img, u32::from(r)), imageproc::morphology::grayscale_close(&img, &mask));
     }
 
-    /// REFERENCE.md 2.3 (eq. 2.7): the integer gain table equals round-half-up of 255 (I+C) / mean.
+    /// docs/reference.md 2.3 (eq. 2.7): the integer gain table equals round-half-up of 255 (I+C) / mean.
     #[test]
     fn gain_equals_eq_2_7_rounded_half_up(img in frame(20), r in 0u32..4) {
         prop_assume!(img.iter().any(|&p| p > 0));
@@ -199,7 +199,7 @@ proptest! {
         prop_assert_eq!(enhance(&img, &c, &table), naive_enhance(&img, &c));
     }
 
-    /// REFERENCE.md 2.3 (eq. 2.7): the whole table for small sums, where exact halves
+    /// docs/reference.md 2.3 (eq. 2.7): the whole table for small sums, where exact halves
     /// (`255 N (I+C) / S = k + 1/2`) are frequent and must round up.
     #[test]
     fn gain_table_rounds_exact_halves_up(pixels in 1u64..64, frac in 0.0..1.0f64) {
@@ -213,7 +213,7 @@ proptest! {
         }
     }
 
-    /// REFERENCE.md 2.4 (eq. 2.8/2.9): Otsu's threshold is the first maximiser of the exact
+    /// docs/reference.md 2.4 (eq. 2.8/2.9): Otsu's threshold is the first maximiser of the exact
     /// between-class variance, on frames and on arbitrary small histograms.
     #[test]
     fn otsu_equals_the_exhaustive_exact_search(
@@ -236,7 +236,7 @@ proptest! {
         prop_assert_eq!(otsu_threshold(&h).ok(), naive_otsu(&h));
     }
 
-    /// REFERENCE.md 2.4 vs `imageproc::otsu_level` (f64): equal except where the two exact
+    /// docs/reference.md 2.4 vs `imageproc::otsu_level` (f64): equal except where the two exact
     /// variances are so close that f64 cannot order them.
     #[test]
     fn otsu_agrees_with_imageproc_away_from_ties(img in scene(32)) {
@@ -257,14 +257,14 @@ proptest! {
         }
     }
 
-    /// REFERENCE.md 2.5-2.6: the mask is the opening of the Otsu binarization, object = 255.
+    /// docs/reference.md 2.5-2.6: the mask is the opening of the Otsu binarization, object = 255.
     #[test]
     fn speckle_opening_equals_the_naive_opening(img in frame(14), rs in 0u32..8, level in any::<u8>()) {
         let b = mask_of(&img, level);
         prop_assert_eq!(open_mask(&b, rs), naive_open(&b, rs));
     }
 
-    /// The whole front end is the composition of the naive stages (REFERENCE.md 2.1-2.6).
+    /// The whole front end is the composition of the naive stages (docs/reference.md 2.1-2.6).
     #[test]
     fn pipeline_equals_the_naive_composition(img in scene(18), r in 0u32..7, rs in 0u32..3, light in any::<bool>()) {
         let polarity = if light { Polarity::Light } else { Polarity::Dark };
@@ -288,7 +288,7 @@ proptest! {
         }
     }
 
-    /// REFERENCE.md 3: every raw moment up to order 6 is the exact sum, and the central moments
+    /// docs/reference.md 3: every raw moment up to order 6 is the exact sum, and the central moments
     /// agree with the direct sums to 1e-11 of their scale.
     #[test]
     fn moments_equal_the_direct_sums(img in frame(16), level in 1u8..=255) {
@@ -313,7 +313,7 @@ proptest! {
         }
     }
 
-    /// REFERENCE.md 3 (eq. 3.5, 3.6): the thesis features are the formulas of the central moments.
+    /// docs/reference.md 3 (eq. 3.5, 3.6): the thesis features are the formulas of the central moments.
     #[test]
     fn thesis_features_follow_eq_3_6(img in scene(24), level in 60u8..140, u0 in -50.0..50.0f64, v0 in -50.0..50.0f64) {
         let mask = mask_of(&img, level);
@@ -367,7 +367,7 @@ fn range_sum(a: i128, b: i128, p: u32) -> u128 {
 proptest! {
     #![proptest_config(config(64))]
 
-    /// REFERENCE.md 3 / eq. 3.31: moments of rectangles, also touching the border and filling a
+    /// docs/reference.md 3 / eq. 3.31: moments of rectangles, also touching the border and filling a
     /// frame of up to 4000 x 3000 pixels, equal the Faulhaber closed forms; mu20, mu02 and mu40
     /// equal `H W (W^2-1)/12`, `W H (H^2-1)/12`, `H W (W^2-1)(3W^2-7)/240`, the odd ones vanish.
     #[test]
@@ -424,7 +424,7 @@ fn triangle_moments_equal_nested_closed_forms() {
     }
 }
 
-/// REFERENCE.md 2.2: any radius beyond the frame's extent is the same whole-frame disk.
+/// docs/reference.md 2.2: any radius beyond the frame's extent is the same whole-frame disk.
 #[test]
 fn huge_radii_equal_the_whole_frame_disk() {
     let img = GrayImage::from_fn(11, 4, |u, v| Luma([((u * 53 + v * 29) % 251) as u8]));
@@ -437,7 +437,7 @@ fn huge_radii_equal_the_whole_frame_disk() {
     );
 }
 
-/// REFERENCE.md 2.2/2.6: r = 0 and rs = 0 are the identity.
+/// docs/reference.md 2.2/2.6: r = 0 and rs = 0 are the identity.
 #[test]
 fn zero_radii_are_the_identity() {
     let img = GrayImage::from_fn(13, 7, |u, v| Luma([((u * 37 + v * 91) % 256) as u8]));
@@ -448,7 +448,7 @@ fn zero_radii_are_the_identity() {
     assert_eq!(open_mask(&b, 0), b);
 }
 
-/// REFERENCE.md 2.3-2.4: an all-white frame enhances to a single level (no Otsu threshold);
+/// docs/reference.md 2.3-2.4: an all-white frame enhances to a single level (no Otsu threshold);
 /// an all-black one has no gain; its full-frame mask has the moments of a rectangle.
 #[test]
 fn all_white_and_all_black_frames() {
@@ -468,7 +468,7 @@ fn all_white_and_all_black_frames() {
     );
 }
 
-/// REFERENCE.md 2.2: a dark object touching the border keeps its border pixels under the
+/// docs/reference.md 2.2: a dark object touching the border keeps its border pixels under the
 /// closing: outside pixels are ignored, not read as black or white.
 #[test]
 fn objects_touching_the_border_are_not_grown_or_shrunk() {

@@ -1,6 +1,6 @@
 //! Classic point-based IBVS on the object's corners (the thesis' "traditional" method, sec. 4.2):
 //! `e = s - s_d` over the corner coordinates (px, relative to the principal point), the 2x6 rows of
-//! each corner (REFERENCE.md section 1) at the current or the desired pose, `u = -k L^+ e`.
+//! each corner (docs/reference.md section 1) at the current or the desired pose, `u = -k L^+ e`.
 //!
 //! The corners come from the mask ([`super::corners`]); they are matched to the taught ones in
 //! contour order by the cyclic shift that best aligns the two sets about their centroids. A

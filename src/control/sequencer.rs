@@ -1,4 +1,4 @@
-//! The thesis' four-stage sequence controller (ch. 4, REFERENCE.md section 4).
+//! The thesis' four-stage sequence controller (ch. 4, docs/reference.md section 4).
 //!
 //! 1. Teaching: the features `s_d = (xg, yg, a, alpha, sx, sy)` of the taught view are recorded,
 //!    with the taught depth and the stage-3 Jacobian at the desired pose.

@@ -1,4 +1,4 @@
-//! Grayscale dilation and erosion with the flat disk as a union of chords (REFERENCE.md 2.2).
+//! Grayscale dilation and erosion with the flat disk as a union of chords (docs/reference.md 2.2).
 //!
 //! The disk of radius `r` is the union of its horizontal chords `[-w(dy), w(dy)] x {dy}`. Each
 //! frame row gets one sparse table of running maxima (minima) over windows of length `2^k`, from

@@ -162,7 +162,7 @@ unsafe fn run_frame_avx512(
     run_frame(b, params, px)
 }
 
-/// The fast CPU front end (REFERENCE.md 2): closing by the union of chords, fused gain and
+/// The fast CPU front end (docs/reference.md 2): closing by the union of chords, fused gain and
 /// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
 ///
 /// Made once per frame size (a frame of another size re-sizes the buffers once); in steady state

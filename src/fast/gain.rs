@@ -1,4 +1,4 @@
-//! The gain of eq. 2.7 and the histogram of the enhanced frame, fused (REFERENCE.md 2.3-2.4).
+//! The gain of eq. 2.7 and the histogram of the enhanced frame, fused (docs/reference.md 2.3-2.4).
 //!
 //! `E = table[I + C]` depends only on `s = I + C` (0..=510), so the histogram of `E` is the
 //! 511-bin histogram of `s` pushed through the table: the enhanced frame itself is never written.

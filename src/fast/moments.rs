@@ -1,4 +1,4 @@
-//! Exact raw moments from the runs of the bit-packed mask (eq. 3.31, REFERENCE.md 3).
+//! Exact raw moments from the runs of the bit-packed mask (eq. 3.31, docs/reference.md 3).
 //!
 //! A run `a <= u < b` of row `v` adds `sum_{u=a}^{b-1} u^p = F_p(b) - F_p(a)` to the row's power
 //! sums, with `F_p(n) = sum_{u<n} u^p` in closed form (Faulhaber), exactly in integers; each row

@@ -1,4 +1,4 @@
-//! Otsu's threshold and the bit-packed object mask (eq. 2.8/2.9, REFERENCE.md 2.4-2.5).
+//! Otsu's threshold and the bit-packed object mask (eq. 2.8/2.9, docs/reference.md 2.4-2.5).
 //!
 //! The threshold itself is the reference's exact [`crate::vision::otsu_threshold`] on the
 //! histogram of `E`. The gain table is non-decreasing in `s = I + C`, so `E <= t` is the same as

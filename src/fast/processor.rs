@@ -20,7 +20,7 @@ pub struct Observation {
 
 /// Turns `width x height` frames into [`Observation`]s with any [`FeatureExtractor`].
 ///
-/// The principal point defaults to the image centre `((W-1)/2, (H-1)/2)` (REFERENCE.md 1).
+/// The principal point defaults to the image centre `((W-1)/2, (H-1)/2)` (docs/reference.md 1).
 /// Write a frame into [`FrameProcessor::frame_mut`] and call [`FrameProcessor::process`]: with
 /// the fast CPU backend nothing is allocated per frame.
 ///

@@ -1,4 +1,4 @@
-//! Speckle removal on the bit-packed mask: opening with disk(rs) (REFERENCE.md 2.6).
+//! Speckle removal on the bit-packed mask: opening with disk(rs) (docs/reference.md 2.6).
 //!
 //! The same union-of-chords scheme as the grayscale closing, on 64 pixels per word: per row a
 //! sparse table of AND (erosion) or OR (dilation) over windows of `2^k` pixels, two shifted

@@ -1,6 +1,6 @@
 //! Interaction matrices of raw moments `m_ij` and central moments `mu_ij` of any order, for a
 //! dense planar object `1/Z = A x + B y + C` (Chaumette 2004, as in ViSP's
-//! `vpFeatureMomentBasic` and `vpFeatureMomentCentered`; REFERENCE.md section 3).
+//! `vpFeatureMomentBasic` and `vpFeatureMomentCentered`; docs/reference.md section 3).
 //!
 //! Everything here is in normalized image coordinates `x = (u - u0)/f, y = (v - v0)/f`, where
 //! the moments are integrals over the image region: a pixel moment `m^pix_ij` is
@@ -161,7 +161,7 @@ pub fn raw_moment(
 /// Interaction row of the central moment `mu_ij` (Chaumette 2004, dense object, plane
 /// `A, B, C`; ViSP `vpFeatureMomentCentered`): needs order `i + j + 1`, so `i + j <= 5`.
 ///
-/// This is the corrected form; the thesis' eq. 3.39 is wrong (REFERENCE.md section 3).
+/// This is the corrected form; the thesis' eq. 3.39 is wrong (docs/reference.md section 3).
 pub fn central_moment(
     m: &NormalizedMoments,
     i: usize,

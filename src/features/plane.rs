@@ -1,5 +1,5 @@
 //! The planar object model `1/Z = A x + B y + C` in normalized image coordinates
-//! (Chaumette 2004; REFERENCE.md section 3).
+//! (Chaumette 2004; docs/reference.md section 3).
 
 use super::FeatureError;
 

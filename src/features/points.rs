@@ -1,4 +1,4 @@
-//! Image points as features: the classic 2x6 interaction rows (REFERENCE.md section 1,
+//! Image points as features: the classic 2x6 interaction rows (docs/reference.md section 1,
 //! thesis eq. 3.15 / 3.27).
 
 use super::FeatureError;
@@ -64,7 +64,7 @@ mod tests {
 
     #[test]
     fn point_rows_match_finite_differences_of_projection() {
-        // REFERENCE.md section 1: dP/dt = -v - w x P, x = f X/Z.
+        // docs/reference.md section 1: dP/dt = -v - w x P, x = f X/Z.
         let (f, p) = (700.0, [0.12, -0.07, 0.9]);
         let proj = |q: [f64; 3]| [f * q[0] / q[2], f * q[1] / q[2]];
         let s = proj(p);

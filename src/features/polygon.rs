@@ -29,7 +29,7 @@ pub fn signed_double_area(vertices: &[(f64, f64)]) -> f64 {
 /// Raw moments `m_pq = integral over the polygon of x^p y^q` for `p + q <= 6`.
 ///
 /// The vertex order is normalized (both orders give the same, positive-area moments), so a
-/// mirrored vertex list cannot flip the sign of every moment (REFERENCE.md section 3).
+/// mirrored vertex list cannot flip the sign of every moment (docs/reference.md section 3).
 ///
 /// ```
 /// // Unit square [0,1]^2: m00 = 1, m10 = 1/2, m21 = 1/6.

@@ -1,5 +1,5 @@
 //! The Tahri-Chaumette 2005 feature set as ViSP's `vpFeatureMomentCommon` builds it
-//! (REFERENCE.md section 3), in normalized coordinates, and Chaumette 2004's `Px, Py`.
+//! (docs/reference.md section 3), in normalized coordinates, and Chaumette 2004's `Px, Py`.
 //!
 //! `xn = an xg, yn = an yg, an = Z* sqrt(a*/a), alpha`, then `Sx, Sy` for a symmetric object
 //! or the C-invariants `C4 = I7/I6, C6 = I9/I6` for a non-symmetric one

@@ -1,4 +1,4 @@
-//! The thesis' six features `[xg, yg, a, alpha, sx, sy]` in pixels (eq. 3.5, 3.6; REFERENCE.md 3).
+//! The thesis' six features `[xg, yg, a, alpha, sx, sy]` in pixels (eq. 3.5, 3.6; docs/reference.md 3).
 
 use super::interaction::{self, NormalizedMoments, Row};
 use super::{FeatureError, Plane};

@@ -313,7 +313,7 @@ impl FrameSlot {
         let moments_src = if final_mask_is_binary {
             &binary
         } else {
-            // Speckle opening (REFERENCE.md 2.6): erosion then dilation with disk(rs).
+            // Speckle opening (docs/reference.md 2.6): erosion then dilation with disk(rs).
             let rs = vp.speckle_radius;
             phase2.push(
                 k.morph

@@ -1,5 +1,5 @@
 //! Dispatches `shaders/moments.wgsl` and combines its per-tile sums into exact raw moments
-//! (thesis eq. 3.1, REFERENCE.md 3).
+//! (thesis eq. 3.1, docs/reference.md 3).
 //!
 //! A tile at origin `(x0, y0)` holds `s_kl = sum u'^k v'^l` in tile-local coordinates, so its
 //! moments are `m_pq = sum_k sum_l C(p,k) C(q,l) x0^(p-k) y0^(q-l) s_kl`: every term is
@@ -114,7 +114,7 @@ pub fn combine(tiles: &[u32], dims: &FrameDims) -> RawMoments {
 mod tests {
     use super::*;
 
-    /// The bound quoted in moments.wgsl: every per-tile sum of REFERENCE.md 3's `m_pq` fits u32.
+    /// The bound quoted in moments.wgsl: every per-tile sum of docs/reference.md 3's `m_pq` fits u32.
     #[test]
     fn tile_sums_fit_u32() {
         let t = u128::from(MOMENT_TILE);

@@ -1,5 +1,5 @@
 //! Dispatches `shaders/morph.wgsl`: dilation and erosion with disk(r), for the closing
-//! (thesis 2.2) and the speckle opening (REFERENCE.md 2.6).
+//! (thesis 2.2) and the speckle opening (docs/reference.md 2.6).
 
 use super::{FrameDims, GpuContext, frame::Dispatch};
 

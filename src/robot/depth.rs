@@ -1,4 +1,4 @@
-//! The depth estimate of thesis eq. 3.54 (REFERENCE.md section 4) from the camera pose.
+//! The depth estimate of thesis eq. 3.54 (docs/reference.md section 4) from the camera pose.
 
 use nalgebra::{Isometry3, Point3};
 

@@ -199,7 +199,7 @@ mod tests {
         )
     }
 
-    /// The DH table of REFERENCE.md section 6 (theta offset deg, d, a, alpha deg).
+    /// The DH table of docs/reference.md section 6 (theta offset deg, d, a, alpha deg).
     const DH_TABLE: [(f64, f64, f64, f64); 6] = [
         (0.0, 0.300, 0.150, -90.0),
         (-90.0, 0.0, 0.260, 0.0),

@@ -1,7 +1,7 @@
 //! The renderer: what the true camera sees from a pose, as an 8-bit frame.
 //!
 //! The target and the occluder are clipped to the space in front of the camera, projected through
-//! the true pinhole (`u = f x / z + u0`, REFERENCE.md 1) and rasterized with anti-aliasing that is
+//! the true pinhole (`u = f x / z + u0`, docs/reference.md 1) and rasterized with anti-aliasing that is
 //! exact along each row and supersampled across rows (`sim.supersample` sub-rows per row). Then
 //! the illumination gain, the speckles and the noise are applied. Everything random comes from a
 //! ChaCha stream keyed by the seed and the frame index, so a frame is a pure function of

@@ -83,7 +83,7 @@ pub struct CameraSpec {
 }
 
 impl CameraSpec {
-    /// The principal point, defaulting to the image centre (REFERENCE.md 1).
+    /// The principal point, defaulting to the image centre (docs/reference.md 1).
     pub fn principal(&self) -> (f64, f64) {
         match self.principal_point {
             Some([u, v]) => (u, v),

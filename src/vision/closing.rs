@@ -1,4 +1,4 @@
-//! Grayscale dilation, erosion and closing with the flat disk (thesis 2.2, REFERENCE.md 2.2).
+//! Grayscale dilation, erosion and closing with the flat disk (thesis 2.2, docs/reference.md 2.2).
 //!
 //! The disk of radius `r` is `{(dx, dy): dx^2 + dy^2 <= r^2}`. Only in-image pixels of the
 //! footprint take part (dilation pads with 0, erosion with 255), as OpenCV's default border.

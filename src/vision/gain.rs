@@ -1,5 +1,5 @@
 //! The brightness gain of eq. 2.7, `E = clamp(round(255 / mean(I) * (I + C)), 0, 255)`, in exact
-//! integers (REFERENCE.md 2.3): `E = min(255, floor((2*255*N*(I+C) + S) / (2*S)))`.
+//! integers (docs/reference.md 2.3): `E = min(255, floor((2*255*N*(I+C) + S) / (2*S)))`.
 
 use super::VisionError;
 use image::GrayImage;

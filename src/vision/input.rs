@@ -1,5 +1,5 @@
 //! Reading frames from image files: every format the `image` crate decodes here (PNG, PNM, BMP,
-//! JPEG, TIFF), colour converted to luma (REFERENCE.md 2.1), with errors that name the file.
+//! JPEG, TIFF), colour converted to luma (docs/reference.md 2.1), with errors that name the file.
 
 use super::{LoadError, check_frame_size};
 use image::{GrayImage, ImageError, ImageReader};

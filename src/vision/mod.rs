@@ -1,9 +1,10 @@
 //! The vision front end (thesis ch. 2 and 3.1): frame -> closing -> gain -> Otsu -> mask -> moments.
 //!
 //! Every stage lives in its own file and is the exact reference that the fast CPU path and the
-//! GPU shaders are checked against, bit for bit. Definitions: `REFERENCE.md` section 2.
+//! GPU shaders are checked against, bit for bit. Definitions: `docs/reference.md` section 2.
 
 pub mod closing;
+pub mod decompose;
 pub mod error;
 pub mod gain;
 pub mod input;

@@ -1,4 +1,4 @@
-//! Exact image moments of a mask (thesis eq. 3.1, REFERENCE.md 3).
+//! Exact image moments of a mask (thesis eq. 3.1, docs/reference.md 3).
 //!
 //! Raw moments `m_pq = sum over object pixels of u^p v^q` (u = column, v = row) for every
 //! `p + q <= 6` are exact `u128` integers. Central moments are derived from them without

@@ -1,4 +1,4 @@
-//! Otsu's threshold (eq. 2.8/2.9) with exact comparisons, and binarization (REFERENCE.md 2.4-2.5).
+//! Otsu's threshold (eq. 2.8/2.9) with exact comparisons, and binarization (docs/reference.md 2.4-2.5).
 
 use super::VisionError;
 use image::GrayImage;

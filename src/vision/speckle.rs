@@ -1,4 +1,4 @@
-//! Speckle removal (thesis step 4): opening of the object mask with disk(rs) (REFERENCE.md 2.6).
+//! Speckle removal (thesis step 4): opening of the object mask with disk(rs) (docs/reference.md 2.6).
 //!
 //! Opening = erosion then dilation, with the same border rule as the closing. In the thesis the
 //! object is black, so its "closing" of the image is this opening of the object mask.

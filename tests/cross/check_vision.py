@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Cross-check of `ibvs preprocess` and `ibvs features --json` against OpenCV, scikit-image and
-exact Python-integer references (REFERENCE.md sections 2 and 3). Run by hand, not by cargo test:
+exact Python-integer references (docs/reference.md sections 2 and 3). Run by hand, not by cargo test:
 
     python3 -m venv /tmp/xvenv && /tmp/xvenv/bin/pip install numpy opencv-python-headless scikit-image
     cargo build && /tmp/xvenv/bin/python tests/cross/check_vision.py [path/to/ibvs]
@@ -16,7 +16,7 @@ objects touching the border, odd sizes), runs the binary on each, and compares:
 - moments with cv2.moments(mask, binaryImage=True) up to order 3 and exact integer sums up to 6;
 - central moments with exact rational central moments (1e-9 relative to max(|mu|, scale), where
   scale = m00 (M1/m00)^((p+q)/2) is the natural size of an order-(p+q) moment);
-- features.thesis with the REFERENCE.md section 3 formulas of the exact moments.
+- features.thesis with the docs/reference.md section 3 formulas of the exact moments.
 Exit status 0 when every check passes.
 """
 
