@@ -1,9 +1,23 @@
 //! Choosing the front end that processes frames: `--backend auto|cpu|gpu|reference`.
 
 use crate::fast::FastExtractor;
+#[cfg(feature = "gpu")]
 use crate::gpu::{DEFAULT_BATCH, GpuContext, GpuError, GpuExtractor};
 use crate::vision::{FeatureExtractor, Params, ReferenceExtractor};
+#[cfg(feature = "gpu")]
 use std::sync::Arc;
+
+/// Why a backend could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    /// The GPU backend was asked for and failed (no adapter, device or pipeline).
+    #[cfg(feature = "gpu")]
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// The GPU backend was asked for but this build has no GPU support.
+    #[error("this build of ibvs has no GPU backend (it was built without the `gpu` feature)")]
+    NoGpuSupport,
+}
 
 /// Which implementation of the front end processes frames.
 #[derive(
@@ -13,10 +27,10 @@ use std::sync::Arc;
     PartialEq,
     Eq,
     Default,
-    clap::ValueEnum,
     serde::Serialize,
     serde::Deserialize,
 )]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
     /// A hardware GPU if one exists, else the fast CPU path (with a one-line notice).
@@ -44,8 +58,14 @@ pub struct Opened {
 /// list of adapters found) and reports it in the notice; `auto` takes a hardware GPU if there is
 /// one and otherwise falls back to the fast CPU path with a one-line notice (a software adapter
 /// such as lavapipe only when `WGPU_ADAPTER_NAME` names it).
-pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
+pub fn open(kind: BackendKind, params: Params) -> Result<Opened, BackendError> {
     match kind {
+        #[cfg(not(feature = "gpu"))]
+        BackendKind::Auto => Ok(Opened {
+            extractor: Box::new(FastExtractor::with_params(params)),
+            notice: None,
+        }),
+        #[cfg(feature = "gpu")]
         BackendKind::Auto => {
             let fallback = |why: String| Opened {
                 extractor: Box::new(FastExtractor::with_params(params)),
@@ -65,13 +85,17 @@ pub fn open(kind: BackendKind, params: Params) -> anyhow::Result<Opened> {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: None,
         }),
+        #[cfg(feature = "gpu")]
         BackendKind::Gpu => Ok(open_gpu(GpuContext::from_env()?, params)?),
+        #[cfg(not(feature = "gpu"))]
+        BackendKind::Gpu => Err(BackendError::NoGpuSupport),
     }
 }
 
 /// The GPU `auto` takes, or why it falls back to the CPU. A software rasterizer (lavapipe) is
 /// far slower than the CPU path, so `auto` uses one only when `WGPU_ADAPTER_NAME` names it;
 /// `--backend gpu` always takes it.
+#[cfg(feature = "gpu")]
 pub fn auto_gpu() -> Result<GpuContext, String> {
     let ctx = GpuContext::from_env().map_err(|e| format!("no usable GPU ({e})"))?;
     if ctx.info().device_type == wgpu::DeviceType::Cpu
@@ -85,6 +109,7 @@ pub fn auto_gpu() -> Result<GpuContext, String> {
     Ok(ctx)
 }
 
+#[cfg(feature = "gpu")]
 fn open_gpu(ctx: GpuContext, params: Params) -> Result<Opened, GpuError> {
     let notice = format!("GPU adapter: {}", ctx.describe());
     let extractor = GpuExtractor::new(Arc::new(ctx), params, DEFAULT_BATCH)?;

@@ -10,8 +10,10 @@ pub mod backend;
 pub mod control;
 pub mod fast;
 pub mod features;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod robot;
 pub mod sim;
+#[cfg(feature = "study")]
 pub mod study;
 pub mod vision;

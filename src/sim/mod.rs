@@ -6,6 +6,7 @@
 //! returns everything in memory; [`output`] writes it to disk (summary, log, frames, plots).
 
 pub mod error;
+#[cfg(feature = "plots")]
 pub mod output;
 pub mod render;
 pub mod run;

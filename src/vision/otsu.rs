@@ -11,10 +11,10 @@ use image::GrayImage;
     PartialEq,
     Eq,
     Default,
-    clap::ValueEnum,
     serde::Serialize,
     serde::Deserialize,
 )]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Polarity {
     /// The object is darker than the background: object = `E <= t` (the thesis' case).
