@@ -37,7 +37,7 @@ impl FrontEndArgs {
     /// Opens the chosen backend. Its notice (e.g. a CPU fallback) is for [`print_notice`] once
     /// the command has succeeded, so that a failure stays a single error line.
     pub fn open_backend(&self) -> anyhow::Result<backend::Opened> {
-        backend::open(self.backend, self.params())
+        Ok(backend::open(self.backend, self.params())?)
     }
 }
 
