@@ -13,7 +13,25 @@ pub mod features;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod robot;
+pub mod servo;
 pub mod sim;
 #[cfg(feature = "study")]
 pub mod study;
 pub mod vision;
+
+/// An error and its chain of sources, joined by ": " (how the command line prints errors).
+///
+/// ```
+/// let e = ibvs::vision::VisionError::EmptyImage;
+/// assert_eq!(ibvs::error_chain(&e), e.to_string());
+/// ```
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}

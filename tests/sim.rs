@@ -3,7 +3,7 @@
 
 use ibvs::backend::{self, BackendKind};
 use ibvs::sim::output::write_run;
-use ibvs::sim::run::{RunResult, StopKind};
+use ibvs::sim::run::{RunResult, StopCause};
 use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
 use std::path::Path;
 
@@ -65,7 +65,7 @@ fn every_builtin_scenario_converges_with_stages_in_order() {
         let pe = r.final_pose_error;
         println!(
             "{name}: {:?} after {} iterations, stages {order:?}, pose error {:.3} mm {:.4} deg",
-            r.reason.kind,
+            r.reason.cause,
             r.iterations,
             pe.translation_m * 1e3,
             pe.rotation_deg
@@ -264,7 +264,7 @@ fn target_out_of_view_stops_safely_with_the_reason() {
     cam.position[1] += 0.25;
     let r = run_scenario(&sc, &source);
     assert!(!r.converged);
-    assert_eq!(r.reason.kind, StopKind::ObjectLost, "{}", r.reason.detail);
+    assert_eq!(r.reason.cause, StopCause::ObjectLost, "{}", r.reason.detail);
     assert!(
         r.reason.detail.contains("object lost"),
         "{}",

@@ -92,6 +92,10 @@ pub trait ServoLaw: Send {
     fn teach(&mut self, obs: &Observation) -> Result<(), ControlError>;
     /// One control step on the current view.
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError>;
+    /// Whether the law needs the object mask in its observations (not only the moments).
+    fn needs_mask(&self) -> bool {
+        false
+    }
 }
 
 /// Wraps an angle defined modulo `period` into `(-period/2, period/2]`

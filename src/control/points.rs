@@ -75,6 +75,10 @@ impl ServoLaw for PointsLaw {
         "points"
     }
 
+    fn needs_mask(&self) -> bool {
+        true
+    }
+
     fn teach(&mut self, obs: &Observation) -> Result<(), ControlError> {
         let c = self.corners(obs)?;
         if c.len() < 3 {

@@ -37,29 +37,29 @@ pub enum SimError {
     #[error("no built-in scenario or file named `{0}` (built-in: {1})")]
     UnknownScenario(String, String),
     /// The robot model could not be built.
-    #[error("scenario {file}: robot: {message}")]
+    #[error("scenario {file}: robot")]
     Robot {
         /// The file (or built-in name).
         file: String,
         /// What went wrong.
-        message: String,
+        source: crate::robot::RobotError,
     },
     /// A pose of the scenario cannot be reached by the robot.
-    #[error("scenario {file}: the {which} camera pose is not reachable: {message}")]
+    #[error("scenario {file}: the {which} camera pose is not reachable")]
     Unreachable {
         /// The file (or built-in name).
         file: String,
         /// `"taught"` or `"initial"`.
         which: &'static str,
         /// The inverse-kinematics error.
-        message: String,
+        source: crate::robot::RobotError,
     },
-    /// The control law could not be set up or taught.
-    #[error("control: {0}")]
-    Control(String),
     /// The camera sees no usable object at the taught pose, so nothing can be taught.
-    #[error("teaching failed at the taught pose: {0}")]
-    Teach(String),
+    #[error("teaching failed at the taught pose")]
+    Teach {
+        /// What failed.
+        source: crate::servo::ServoError,
+    },
     /// Writing the outputs failed.
     #[error("cannot write {path}: {message}")]
     Output {

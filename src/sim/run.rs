@@ -12,10 +12,11 @@ use super::SimError;
 use super::render::{Frame, Scene, render};
 use super::scenario::{PoseFrame, Scenario, Source};
 use super::target;
-use crate::control::{CameraModel, Method, Observation, ServoLaw, make_law};
-use crate::features::ThesisFeatures;
+use crate::control::CameraModel;
 use crate::robot;
-use crate::vision::{FeatureExtractor, RawMoments, VisionError};
+use crate::servo::{Action, LawTick, Servo, ServoSettings};
+pub use crate::servo::{Stop, StopCause};
+use crate::vision::FeatureExtractor;
 use image::GrayImage;
 use nalgebra::{Isometry3, Vector6};
 use serde::Serialize;
@@ -29,34 +30,8 @@ pub struct RunOptions {
     pub skip_frames: bool,
 }
 
-/// Why the loop stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StopKind {
-    /// The last stage's error fell below its threshold.
-    Converged,
-    /// No object, or too few object pixels, in the frame.
-    ObjectLost,
-    /// A joint reached its limit.
-    JointLimit,
-    /// The robot's Jacobian is singular (or nearly).
-    Singularity,
-    /// A non-finite value appeared (depth, twist, joint rates).
-    NonFinite,
-    /// The control law refused the observation.
-    ControlError,
-    /// The iteration cap was reached.
-    IterationCap,
-}
-
-/// The stop kind and a sentence saying why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StopReason {
-    /// The kind.
-    pub kind: StopKind,
-    /// What happened, for people.
-    pub detail: String,
-}
+/// Why the loop stopped, and a sentence saying what happened.
+pub type StopReason = Stop;
 
 /// One iteration of the loop.
 #[derive(Debug, Clone, Serialize)]
@@ -171,7 +146,7 @@ pub struct Summary<'a> {
     method: &'a str,
     backend: &'a str,
     converged: bool,
-    stop: StopKind,
+    stop: StopCause,
     reason: &'a str,
     iterations: u32,
     simulated_time_s: f64,
@@ -204,7 +179,7 @@ impl RunResult {
             method: &self.law,
             backend: &self.backend,
             converged: self.converged,
-            stop: self.reason.kind,
+            stop: self.reason.cause,
             reason: &self.reason.detail,
             iterations: self.iterations,
             simulated_time_s: self.sim_time,
@@ -279,22 +254,34 @@ pub fn pose_error(cam: &Isometry3<f64>, taught: &Isometry3<f64>) -> PoseError {
     }
 }
 
-fn thesis_features(m: &RawMoments, cam: &CameraModel) -> Option<[f64; 6]> {
-    let mu = m.central().ok()?;
-    let f = ThesisFeatures::from_central(&mu, cam.u0, cam.v0).ok()?;
-    let a = f.to_array();
-    a.iter().all(|x| x.is_finite()).then_some(a)
-}
-
 /// Below this smallest singular value of the robot Jacobian the loop stops: the arm cannot
 /// follow a general camera twist any more.
 const SINGULAR: f64 = 1e-3;
 
-fn fk(chain: &robot::Chain, q: &[f64], file: &str) -> Result<Isometry3<f64>, SimError> {
-    chain.fk(q).map_err(|e| SimError::Robot {
+fn robot_err(file: &str, e: robot::RobotError) -> SimError {
+    SimError::Robot {
         file: file.to_string(),
-        message: e.to_string(),
-    })
+        source: e,
+    }
+}
+
+fn fk(chain: &robot::Chain, q: &[f64], file: &str) -> Result<Isometry3<f64>, SimError> {
+    chain.fk(q).map_err(|e| robot_err(file, e))
+}
+
+/// Degrees (rotational joints) or metres (prismatic) to the chain's units.
+fn joint_units(chain: &robot::Chain, values: &[f64]) -> Vec<f64> {
+    values
+        .iter()
+        .zip(chain.joints())
+        .map(|(x, j)| {
+            if j.kind.is_rotational() {
+                x.to_radians()
+            } else {
+                *x
+            }
+        })
+        .collect()
 }
 
 /// The inverse-kinematics seed: the scenario's, or the middle of every joint's range with the
@@ -302,17 +289,7 @@ fn fk(chain: &robot::Chain, q: &[f64], file: &str) -> Result<Isometry3<f64>, Sim
 fn ik_seed(sc: &Scenario, chain: &robot::Chain, file: &str) -> Result<Vec<f64>, SimError> {
     match &sc.robot.ik_seed_deg {
         Some(s) => {
-            let q: Vec<f64> = s
-                .iter()
-                .zip(chain.joints())
-                .map(|(x, j)| {
-                    if j.kind.is_rotational() {
-                        x.to_radians()
-                    } else {
-                        *x
-                    }
-                })
-                .collect();
+            let q = joint_units(chain, s);
             chain.check_joints(&q).map_err(|e| SimError::Invalid {
                 file: file.to_string(),
                 key: "robot.ik_seed_deg".into(),
@@ -353,48 +330,34 @@ fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// What the front end made of a frame, for the law.
-struct Seen {
-    moments: RawMoments,
-    mask: Option<GrayImage>,
+/// Everything a scenario's loop starts from, short of the first frame: the servo (not yet
+/// taught), the scene, and the taught and initial joint positions placed by inverse kinematics.
+#[derive(Debug)]
+pub struct Setup {
+    /// The servo: chain, law, the controller's camera model and the loop settings.
+    pub servo: Servo,
+    /// What the camera sees.
+    pub scene: Scene,
+    /// Joint positions at the taught pose (stage 1).
+    pub q_taught: Vec<f64>,
+    /// Camera pose at the taught joint positions.
+    pub cam_taught: Isometry3<f64>,
+    /// Every camera pose that sees the taught image (the target's rotational symmetry).
+    pub taught_poses: Vec<Isometry3<f64>>,
+    /// Order of the target's rotational symmetry about its normal (1: none).
+    pub target_symmetry: u32,
+    /// Joint positions at the start.
+    pub q_initial: Vec<f64>,
 }
 
-fn look(
-    extractor: &mut dyn FeatureExtractor,
-    frame: &Frame,
-    want_mask: bool,
-) -> Result<Seen, VisionError> {
-    if want_mask {
-        let s = extractor.stages(&frame.image)?;
-        Ok(Seen {
-            moments: RawMoments::of_mask(&s.mask),
-            mask: Some(s.mask),
-        })
-    } else {
-        Ok(Seen {
-            moments: extractor.extract(&frame.image)?.moments,
-            mask: None,
-        })
-    }
-}
-
-/// Runs a scenario's closed loop with the given front end. `progress` is called after every
-/// iteration with (iteration, stage, law error norm).
-pub fn simulate(
-    sc: &Scenario,
-    source: &Source,
-    extractor: &mut dyn FeatureExtractor,
-    opts: &RunOptions,
-    progress: &mut dyn FnMut(u32, u8, f64),
-) -> Result<RunResult, SimError> {
+/// Validates a scenario and places its robot: loads the chain, builds the servo and solves the
+/// taught and initial poses. Everything [`simulate`] does before its first frame.
+pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
     let file = source.label.clone();
+    sc.validate(&file)?;
     let urdf = sc.urdf_text(source)?;
-    let chain = robot::Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip).map_err(|e| {
-        SimError::Robot {
-            file: file.clone(),
-            message: e.to_string(),
-        }
-    })?;
+    let chain = robot::Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip)
+        .map_err(|e| robot_err(&file, e))?;
     let scene = Scene::from_scenario(sc);
     let target_pose = sc.target.pose.isometry();
     let (u0, v0) = sc.camera.principal();
@@ -403,41 +366,24 @@ pub fn simulate(
         u0: u0 + sc.model.principal_point_offset[0],
         v0: v0 + sc.model.principal_point_offset[1],
     };
-    let want_mask = sc.control.method == Method::Points;
-    let mut law: Box<dyn ServoLaw> = make_law(&sc.control);
 
-    // Stage 1: teaching at the taught pose, placed by inverse kinematics.
+    // The taught pose, placed by inverse kinematics.
     let taught_goal = target_pose * sc.taught.isometry();
     let seed = ik_seed(sc, &chain, &file)?;
     let q_taught = robot::ik(&chain, &taught_goal, &seed, &robot::IkOptions::default())
         .map_err(|e| SimError::Unreachable {
             file: file.clone(),
             which: "taught",
-            message: e.to_string(),
+            source: e,
         })?
         .q;
     let q_taught: Vec<f64> = q_taught.iter().copied().collect();
     let cam_taught = fk(&chain, &q_taught, &file)?;
     let target_symmetry = target::rotational_symmetry(&target::outline(&sc.target.shape));
     let taught_poses = equivalent_taught_poses(&cam_taught, &target_pose, target_symmetry);
-    let taught_frame = render(&scene, &cam_taught, 0);
-    let taught_seen =
-        look(extractor, &taught_frame, want_mask).map_err(|e| SimError::Teach(e.to_string()))?;
-    let taught_depth =
-        robot::optical_axis_depth(&cam_taught).map_err(|e| SimError::Teach(e.to_string()))?;
-    let desired = thesis_features(&taught_seen.moments, &model).ok_or_else(|| {
-        SimError::Teach("the thesis features are undefined in the taught image".into())
-    })?;
-    law.teach(&Observation {
-        moments: &taught_seen.moments,
-        mask: taught_seen.mask.as_ref(),
-        camera: model,
-        depth: taught_depth,
-    })
-    .map_err(|e| SimError::Teach(e.to_string()))?;
 
     // The start: joint values, or a camera pose through IK seeded at the taught configuration.
-    let mut q: Vec<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
+    let q_initial: Vec<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
         (Some(j), _) => {
             if j.len() != chain.dof() {
                 return Err(SimError::Invalid {
@@ -447,17 +393,7 @@ pub fn simulate(
                     why: format!("the robot has {} joints", chain.dof()),
                 });
             }
-            let q: Vec<f64> = j
-                .iter()
-                .zip(chain.joints())
-                .map(|(x, jt)| {
-                    if jt.kind.is_rotational() {
-                        x.to_radians()
-                    } else {
-                        *x
-                    }
-                })
-                .collect();
+            let q = joint_units(&chain, j);
             chain
                 .check_within_limits(&q, 1e-9)
                 .map_err(|e| SimError::Invalid {
@@ -489,23 +425,75 @@ pub fn simulate(
                     Err(e) => last_err = Some(e),
                 }
             }
-            match best {
-                Some((_, q)) => q,
-                None => {
+            match (best, last_err) {
+                (Some((_, q)), _) => q,
+                (None, Some(e)) => {
                     return Err(SimError::Unreachable {
                         file: file.clone(),
                         which: "initial",
-                        message: last_err.map_or_else(String::new, |e| e.to_string()),
+                        source: e,
                     });
                 }
+                (None, None) => unreachable!("two IK attempts, each Ok or Err"),
             }
         }
-        (None, None) => unreachable!("validated: one of joints_deg and camera"),
+        (None, None) => {
+            return Err(SimError::Invalid {
+                file: file.clone(),
+                key: "initial".into(),
+                value: "{}".into(),
+                why: "give either joints_deg or camera".into(),
+            });
+        }
     };
+    let settings = ServoSettings {
+        dt: sc.sim.dt,
+        min_object_pixels: sc.sim.min_object_pixels,
+        min_singular_value: SINGULAR,
+        rate: robot::RateOptions::default(),
+    };
+    Ok(Setup {
+        servo: Servo::new(chain, &sc.control, model, settings),
+        scene,
+        q_taught,
+        cam_taught,
+        taught_poses,
+        target_symmetry,
+        q_initial,
+    })
+}
 
+/// Runs a scenario's closed loop with the given front end: [`setup`], teaching at the taught
+/// pose, then one [`Servo::step`] per rendered frame. `progress` is called after every
+/// iteration with (iteration, stage, law error norm).
+pub fn simulate(
+    sc: &Scenario,
+    source: &Source,
+    extractor: &mut dyn FeatureExtractor,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(u32, u8, f64),
+) -> Result<RunResult, SimError> {
+    let file = source.label.clone();
+    let Setup {
+        mut servo,
+        scene,
+        q_taught,
+        cam_taught,
+        taught_poses,
+        target_symmetry,
+        q_initial,
+    } = setup(sc, source)?;
+
+    // Stage 1: teaching at the taught pose.
+    let taught_frame = render(&scene, &cam_taught, 0);
+    let (desired, taught_depth) = servo
+        .teach_frame(extractor, &taught_frame.image, &q_taught)
+        .map_err(|e| SimError::Teach { source: e })?;
+    let model = servo.camera();
+
+    let mut q = q_initial;
     let cap = opts.max_iterations.unwrap_or(sc.sim.max_iterations);
     let dt = sc.sim.dt;
-    let rate_opts = robot::RateOptions::default();
     let mut frames: Vec<(String, GrayImage)> = Vec::new();
     if !opts.skip_frames {
         frames.push(("taught".into(), taught_frame.image.clone()));
@@ -517,199 +505,89 @@ pub fn simulate(
     let mut final_law = None;
     let mut converged = false;
     let mut reason = StopReason {
-        kind: StopKind::IterationCap,
+        cause: StopCause::IterationCap,
         detail: format!("the iteration cap ({cap}) was reached before convergence"),
     };
     let mut last_frame: Option<Frame> = None;
-    let mut last_cam = fk(&chain, &q, &file)?;
+    let mut last_cam = fk(servo.chain(), &q, &file)?;
     let mut last_depth = (f64::NAN, f64::NAN);
     let mut iterations = 0;
 
-    'outer: for it in 0..cap {
-        let cam = fk(&chain, &q, &file)?;
+    for it in 0..cap {
+        let cam = fk(servo.chain(), &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
         let pe = pose_error_nearest(&cam, &taught_poses);
-        let stop = |kind, detail: String| StopReason { kind, detail };
-        let seen = match look(extractor, &frame, want_mask) {
-            Ok(s) => s,
-            Err(e) => {
-                reason = stop(
-                    StopKind::ObjectLost,
-                    format!("object lost at iteration {it}: {e}"),
-                );
-                last_frame = Some(frame);
-                break;
-            }
-        };
-        if seen.moments.area() < sc.sim.min_object_pixels {
-            reason = stop(
-                StopKind::ObjectLost,
-                format!(
-                    "object lost at iteration {it}: {} object pixels (fewer than {})",
-                    seen.moments.area(),
-                    sc.sim.min_object_pixels
-                ),
-            );
-            last_frame = Some(frame);
-            break;
+        let tick = servo.step(extractor, &frame.image, &q);
+        if let Some(depth) = tick.depth {
+            last_depth = (depth, frame.true_depth);
         }
-        let depth = match robot::optical_axis_depth(&cam) {
-            Ok(z) if z.is_finite() && z > 0.0 => z,
-            Ok(z) => {
-                reason = stop(
-                    StopKind::NonFinite,
-                    format!("depth estimate {z} at iteration {it}"),
-                );
-                last_frame = Some(frame);
-                break;
+        if let Some(LawTick { step, features }) = &tick.law {
+            let f = features.unwrap_or([f64::NAN; 6]);
+            if initial.is_none() {
+                initial = *features;
             }
-            Err(e) => {
-                reason = stop(
-                    StopKind::NonFinite,
-                    format!("no depth estimate at iteration {it}: {e}"),
-                );
-                last_frame = Some(frame);
-                break;
+            last_features = features.or(last_features);
+            let mut errors = [0.0; 6];
+            for k in 0..6 {
+                errors[k] = f[k] - desired[k];
             }
-        };
-        last_depth = (depth, frame.true_depth);
-        let features = thesis_features(&seen.moments, &model);
-        let step = match law.step(&Observation {
-            moments: &seen.moments,
-            mask: seen.mask.as_ref(),
-            camera: model,
-            depth,
-        }) {
-            Ok(s) => s,
-            Err(e) => {
-                reason = stop(
-                    StopKind::ControlError,
-                    format!("the control law stopped at iteration {it}: {e}"),
-                );
-                last_frame = Some(frame);
-                break;
-            }
-        };
-        if !step.twist.iter().all(|x| x.is_finite()) {
-            reason = stop(
-                StopKind::NonFinite,
-                format!("non-finite camera twist at iteration {it}"),
-            );
-            last_frame = Some(frame);
-            break;
-        }
-        let f = features.unwrap_or([f64::NAN; 6]);
-        if initial.is_none() {
-            initial = features;
-        }
-        last_features = features.or(last_features);
-        let mut errors = [0.0; 6];
-        for k in 0..6 {
-            errors[k] = f[k] - desired[k];
-        }
-        errors[3] = wrap_half_turn(errors[3]);
-        let tw: Vector6<f64> = step.twist;
-        log.push(LogRow {
-            iteration: it,
-            time: f64::from(it) * dt,
-            stage: step.stage,
-            features: f,
-            errors,
-            law_error_norm: step.error_norm,
-            twist: [tw[0], tw[1], tw[2], tw[3], tw[4], tw[5]],
-            joints: q.clone(),
-            depth_estimate: depth,
-            depth_true: frame.true_depth,
-            camera_position: p3(&cam.translation.vector),
-            pose_error: (pe.translation_m, pe.rotation_deg),
-        });
-        final_law = Some((
-            step.features.clone(),
-            step.desired.clone(),
-            step.errors.clone(),
-        ));
-        iterations = it + 1;
-        match stages.last_mut() {
-            Some(s) if s.stage == step.stage => s.last = it,
-            _ => {
-                stages.push(StageSpan {
-                    stage: step.stage,
-                    first: it,
-                    last: it,
-                });
-                if !opts.skip_frames {
-                    let name = if it == 0 {
-                        "initial".to_string()
-                    } else {
-                        format!("stage{}_start_{it:05}", step.stage)
-                    };
-                    frames.push((name, frame.image.clone()));
+            errors[3] = wrap_half_turn(errors[3]);
+            let tw: Vector6<f64> = step.twist;
+            log.push(LogRow {
+                iteration: it,
+                time: f64::from(it) * dt,
+                stage: step.stage,
+                features: f,
+                errors,
+                law_error_norm: step.error_norm,
+                twist: [tw[0], tw[1], tw[2], tw[3], tw[4], tw[5]],
+                joints: q.clone(),
+                depth_estimate: tick.depth.unwrap_or(f64::NAN),
+                depth_true: frame.true_depth,
+                camera_position: p3(&cam.translation.vector),
+                pose_error: (pe.translation_m, pe.rotation_deg),
+            });
+            final_law = Some((
+                step.features.clone(),
+                step.desired.clone(),
+                step.errors.clone(),
+            ));
+            iterations = it + 1;
+            match stages.last_mut() {
+                Some(s) if s.stage == step.stage => s.last = it,
+                _ => {
+                    stages.push(StageSpan {
+                        stage: step.stage,
+                        first: it,
+                        last: it,
+                    });
+                    if !opts.skip_frames {
+                        let name = if it == 0 {
+                            "initial".to_string()
+                        } else {
+                            format!("stage{}_start_{it:05}", step.stage)
+                        };
+                        frames.push((name, frame.image.clone()));
+                    }
                 }
             }
+            progress(it, step.stage, step.error_norm);
         }
-        progress(it, step.stage, step.error_norm);
-        if step.converged {
-            converged = true;
-            reason = stop(
-                StopKind::Converged,
-                format!(
-                    "stage {} error {:.4} below its threshold at iteration {it}",
-                    step.stage, step.error_norm
-                ),
-            );
-            last_frame = Some(frame);
-            break;
-        }
-        let rate = match robot::resolved_rate(&chain, &q, &tw, dt, &rate_opts) {
-            Ok(r) => r,
-            Err(e) => {
-                reason = stop(
-                    StopKind::JointLimit,
-                    format!("resolved-rate control failed at iteration {it}: {e}"),
-                );
+        match tick.action {
+            Action::Stop(stop) => {
+                converged = stop.cause == StopCause::Converged;
+                reason = stop;
                 last_frame = Some(frame);
                 break;
             }
-        };
-        if rate.min_singular_value < SINGULAR {
-            reason = stop(
-                StopKind::Singularity,
-                format!(
-                    "the robot is at a singularity at iteration {it} (smallest singular value {:.2e})",
-                    rate.min_singular_value
-                ),
-            );
-            last_frame = Some(frame);
-            break;
+            Action::Move { qdot } => {
+                for (qi, di) in q.iter_mut().zip(qdot.iter()) {
+                    *qi += di * dt;
+                }
+                last_frame = Some(frame);
+            }
         }
-        if !rate.qdot.iter().all(|x| x.is_finite()) {
-            reason = stop(
-                StopKind::NonFinite,
-                format!("non-finite joint rates at iteration {it}"),
-            );
-            last_frame = Some(frame);
-            break 'outer;
-        }
-        if let Some(j) = rate
-            .limits_hit
-            .iter()
-            .find(|h| h.kind != robot::LimitKind::Velocity)
-        {
-            reason = stop(
-                StopKind::JointLimit,
-                format!(
-                    "joint {} reached its {:?} limit at iteration {it}",
-                    j.joint, j.kind
-                ),
-            );
-            last_frame = Some(frame);
-            break;
-        }
-        for (qi, di) in q.iter_mut().zip(rate.qdot.iter()) {
-            *qi += di * dt;
-        }
-        last_frame = Some(frame);
     }
     if !opts.skip_frames
         && let Some(fr) = &last_frame
@@ -720,7 +598,7 @@ pub fn simulate(
     Ok(RunResult {
         scenario: sc.name.clone(),
         source: source.label.clone(),
-        law: law.name().to_string(),
+        law: servo.law_name().to_string(),
         backend: extractor.name().to_string(),
         converged,
         reason,

@@ -9,7 +9,7 @@ pub enum StudyError {
     /// A study parameter is out of range or inconsistent.
     #[error("study parameter `{key}` = {value}: {reason}")]
     Parameter {
-        /// The parameter's name (as on the command line).
+        /// The parameter's name (the field of the study configuration).
         key: String,
         /// The offending value.
         value: String,

@@ -71,22 +71,22 @@ impl StudyConfig {
             reason: reason.into(),
         };
         if self.trials == 0 {
-            return Err(bad("--trials", "0".into(), "must be at least 1"));
+            return Err(bad("trials", "0".into(), "must be at least 1"));
         }
         if self.methods.is_empty() {
-            return Err(bad("--methods", String::new(), "name at least one method"));
+            return Err(bad("methods", String::new(), "name at least one method"));
         }
         if self.shapes.is_empty() {
-            return Err(bad("--shapes", String::new(), "name at least one shape"));
+            return Err(bad("shapes", String::new(), "name at least one shape"));
         }
         for (i, m) in self.methods.iter().enumerate() {
             if self.methods[..i].contains(m) {
-                return Err(bad("--methods", m.name().into(), "listed twice"));
+                return Err(bad("methods", m.name().into(), "listed twice"));
             }
         }
         for (i, s) in self.shapes.iter().enumerate() {
             if self.shapes[..i].contains(s) {
-                return Err(bad("--shapes", s.clone(), "listed twice"));
+                return Err(bad("shapes", s.clone(), "listed twice"));
             }
         }
         self.envelope.validate()
@@ -583,7 +583,7 @@ mod tests {
             run_study(&c, &Toy, "", &|| {})
                 .unwrap_err()
                 .to_string()
-                .contains("--trials")
+                .contains("trials")
         );
         let mut c = config();
         c.methods = vec![Method::Tahri, Method::Tahri];
@@ -591,7 +591,7 @@ mod tests {
             run_study(&c, &Toy, "", &|| {})
                 .unwrap_err()
                 .to_string()
-                .contains("--methods")
+                .contains("methods")
         );
     }
 }

@@ -9,7 +9,7 @@ use crate::backend::{self, BackendKind};
 use crate::control::{Method, corners::detect_corners};
 use crate::features::ThesisFeatures;
 use crate::robot::{self, Chain};
-use crate::sim::run::{RunResult, StopKind};
+use crate::sim::run::RunResult;
 use crate::sim::scenario::{InitialSpec, PoseFrame, Source};
 use crate::sim::{RunOptions, Scenario, simulate};
 use crate::vision::RawMoments;
@@ -24,14 +24,14 @@ pub const SHAPES: &[(&str, &str)] = &[
     ("datecore", "task4"),
 ];
 
-fn sim_error(what: &str, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Measurement(format!("{what}: {e}"))
+fn sim_error(what: &str, e: impl std::error::Error) -> StudyError {
+    StudyError::Measurement(format!("{what}: {}", crate::error_chain(&e)))
 }
 
 fn check_tolerance(t: Option<f64>) -> Result<(), StudyError> {
     match t {
         Some(t) if !(t.is_finite() && t > 0.0) => Err(StudyError::Parameter {
-            key: "--corner-tolerance".into(),
+            key: "corner_tolerance".into(),
             value: t.to_string(),
             reason: "must be finite and > 0 (px)".into(),
         }),
@@ -49,24 +49,14 @@ struct Prepared {
 }
 
 impl Prepared {
-    fn load(scenario: &str, backend: BackendKind) -> Result<Self, StudyError> {
+    fn load(scenario: &str) -> Result<Self, StudyError> {
         let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
-        let urdf = sc.urdf_text(&source).map_err(|e| sim_error(scenario, e))?;
-        let chain = Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip)
-            .map_err(|e| sim_error(scenario, e))?;
-        // The simulator places the taught pose by IK; one iteration gives its joints.
-        let mut ex = backend::open(backend, sc.vision)
-            .map_err(|e| sim_error("backend", e))?
-            .extractor;
-        let opts = RunOptions {
-            max_iterations: Some(1),
-            skip_frames: true,
-        };
-        let r = simulate(&sc, &source, ex.as_mut(), &opts, &mut |_, _, _| {})
-            .map_err(|e| sim_error(scenario, e))?;
+        // The simulator's set-up places the taught pose by IK.
+        let setup = crate::sim::run::setup(&sc, &source).map_err(|e| sim_error(scenario, e))?;
+        let chain = setup.servo.chain().clone();
         let target_pose = sc.target.pose.isometry();
         Ok(Self {
-            q_taught: r.taught_joints,
+            q_taught: setup.q_taught,
             sc,
             source,
             chain,
@@ -103,34 +93,13 @@ fn simulate_quietly(
         max_iterations,
         skip_frames: true,
     };
-    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| e.to_string())
+    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| crate::error_chain(&e))
 }
 
 fn outcome(r: Result<RunResult, String>) -> Outcome {
     match r {
         Ok(r) => {
-            let category = match r.reason.kind {
-                StopKind::Converged => "converged".to_string(),
-                StopKind::ObjectLost => "object lost".into(),
-                StopKind::JointLimit => "joint limit".into(),
-                StopKind::Singularity => "singularity".into(),
-                StopKind::NonFinite => "non-finite value".into(),
-                StopKind::IterationCap => "iteration cap".into(),
-                StopKind::ControlError => {
-                    let d = &r.reason.detail;
-                    if d.contains("corner count mismatch") {
-                        "corner count mismatch".into()
-                    } else if d.contains("object lost") {
-                        "object lost".into()
-                    } else if d.contains("singular") {
-                        "singular interaction matrix".into()
-                    } else if d.contains("undefined") {
-                        "feature undefined".into()
-                    } else {
-                        "control law error".into()
-                    }
-                }
-            };
+            let category = r.reason.cause.label().to_string();
             let pe = r.final_pose_error;
             let finite = pe.translation_m.is_finite() && pe.rotation_deg.is_finite();
             Outcome {
@@ -177,7 +146,7 @@ impl SimRunner {
         for s in shapes {
             let Some((_, scenario)) = SHAPES.iter().find(|(n, _)| n == s) else {
                 return Err(StudyError::Parameter {
-                    key: "--shapes".into(),
+                    key: "shapes".into(),
                     value: s.clone(),
                     reason: format!(
                         "unknown shape; known: {}",
@@ -189,7 +158,7 @@ impl SimRunner {
                     ),
                 });
             };
-            map.insert(s.clone(), Prepared::load(scenario, backend)?);
+            map.insert(s.clone(), Prepared::load(scenario)?);
         }
         Ok(Self {
             shapes: map,
@@ -201,7 +170,7 @@ impl SimRunner {
 
     fn get(&self, shape: &str) -> Result<&Prepared, StudyError> {
         self.shapes.get(shape).ok_or_else(|| StudyError::Parameter {
-            key: "--shapes".into(),
+            key: "shapes".into(),
             value: shape.into(),
             reason: "not loaded".into(),
         })
@@ -317,25 +286,18 @@ impl SimOcclusion {
     /// One iteration of the loop: the taught and the first frame, as the simulator renders them.
     fn first_frames(&self, occluded: bool) -> Result<(GrayImage, GrayImage), StudyError> {
         let sc = self.variant(Method::Thesis, occluded);
-        let mut ex = backend::open(self.backend, sc.vision)
-            .map_err(|e| sim_error("backend", e))?
-            .extractor;
-        let opts = RunOptions {
-            max_iterations: Some(1),
-            skip_frames: false,
-        };
-        let r = simulate(&sc, &self.source, ex.as_mut(), &opts, &mut |_, _, _| {})
+        let setup =
+            crate::sim::run::setup(&sc, &self.source).map_err(|e| sim_error(&sc.name, e))?;
+        let scene = crate::sim::Scene::from_scenario(&sc);
+        let cam = setup
+            .servo
+            .chain()
+            .fk(&setup.q_initial)
             .map_err(|e| sim_error(&sc.name, e))?;
-        let find = |name: &str| {
-            r.frames
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, f)| f.clone())
-                .ok_or_else(|| {
-                    StudyError::Measurement(format!("the simulator kept no {name} frame"))
-                })
-        };
-        Ok((find("taught")?, find("initial")?))
+        // The frame indices the simulator renders them with (0: taught, 1: the first).
+        let taught = crate::sim::render(&scene, &setup.cam_taught, 0).image;
+        let first = crate::sim::render(&scene, &cam, 1).image;
+        Ok((taught, first))
     }
 
     fn view(&self, frame: &GrayImage) -> Result<View, StudyError> {

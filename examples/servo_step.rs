@@ -1,0 +1,82 @@
+//! One servo step on a frame and the arm's joint angles, as a real camera and robot give them.
+//!
+//! ```sh
+//! cargo run --release --example servo_step -- TAUGHT.png CURRENT.png 0,10,-20,0,-60,0
+//! ```
+//!
+//! The taught image is the view at the goal, recorded at the same joint angles here for
+//! brevity (a real cell records it at the taught pose). Without arguments the example uses the
+//! test frame and a copy of it shifted by 20 pixels. It prints the joint velocities to command
+//! for the next control period, or why the robot must stop.
+
+use ibvs::control::{CameraModel, ControlConfig};
+use ibvs::fast::FastExtractor;
+use ibvs::robot::Chain;
+use ibvs::servo::{Action, Servo, ServoSettings};
+use ibvs::vision::{Params, load_gray};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let taught_path = args
+        .first()
+        .cloned()
+        .unwrap_or_else(|| "tests/data/sample_frame.png".into());
+    let taught = load_gray(std::path::Path::new(&taught_path))?;
+    let current = match args.get(1) {
+        Some(p) => load_gray(std::path::Path::new(p))?,
+        // The same view, the object 20 px further right and down.
+        None => image::GrayImage::from_fn(taught.width(), taught.height(), |u, v| {
+            *taught.get_pixel(u.saturating_sub(20), v.saturating_sub(20))
+        }),
+    };
+    let joints = args
+        .get(2)
+        .cloned()
+        .unwrap_or_else(|| "0,10,-20,0,-60,0".into());
+    let q: Vec<f64> = joints
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map(f64::to_radians))
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("joints {joints:?}: {e}"))?;
+
+    let urdf = std::fs::read_to_string("robots/motoman_upj.urdf")?;
+    let chain = Chain::from_urdf_str(&urdf, "base_link", "camera_optical_frame")?;
+    let camera = CameraModel {
+        focal: 1081.0,
+        u0: (f64::from(taught.width()) - 1.0) / 2.0,
+        v0: (f64::from(taught.height()) - 1.0) / 2.0,
+    };
+    let mut servo = Servo::new(
+        chain,
+        &ControlConfig::default(),
+        camera,
+        ServoSettings::default(),
+    );
+    let mut front = FastExtractor::with_params(Params::default());
+
+    let (desired, depth) = servo.teach_frame(&mut front, &taught, &q)?;
+    println!(
+        "taught: xg {:.1} px, yg {:.1} px, area {:.0} px, depth estimate {depth:.3} m",
+        desired[0], desired[1], desired[2]
+    );
+    let tick = servo.step(&mut front, &current, &q);
+    if let Some(law) = &tick.law {
+        println!(
+            "stage {}: error norm {:.3}, camera twist {:.4?}",
+            law.step.stage,
+            law.step.error_norm,
+            law.step.twist.as_slice()
+        );
+    }
+    match tick.action {
+        Action::Move { qdot } => {
+            let deg: Vec<String> = qdot
+                .iter()
+                .map(|w| format!("{:.3}", w.to_degrees()))
+                .collect();
+            println!("joint velocities (deg/s): {}", deg.join(", "));
+        }
+        Action::Stop(stop) => println!("stop ({}): {}", stop.cause.label(), stop.detail),
+    }
+    Ok(())
+}
