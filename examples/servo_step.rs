@@ -1,10 +1,11 @@
 //! One servo step on a frame and the arm's joint angles, as a real camera and robot give them.
 //!
 //! ```sh
-//! cargo run --release --example servo_step -- TAUGHT.png CURRENT.png 0,10,-20,0,-60,0
+//! cargo run --release --example servo_step -- TAUGHT.png CURRENT.png 0,2.5,37.1,0,50.3,0
 //! ```
 //!
-//! The taught image is the view at the goal, recorded at the same joint angles here for
+//! The joint angles (deg) put the camera 0.35 m over the table, looking down. The taught image
+//! is the view at the goal, recorded at the same joint angles here for
 //! brevity (a real cell records it at the taught pose). Without arguments the example uses the
 //! test frame and a copy of it shifted by 20 pixels. It prints the joint velocities to command
 //! for the next control period, or why the robot must stop.
@@ -32,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let joints = args
         .get(2)
         .cloned()
-        .unwrap_or_else(|| "0,10,-20,0,-60,0".into());
+        .unwrap_or_else(|| "0,2.5,37.1,0,50.3,0".into());
     let q: Vec<f64> = joints
         .split(',')
         .map(|s| s.trim().parse::<f64>().map(f64::to_radians))

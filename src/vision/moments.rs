@@ -21,7 +21,7 @@ pub struct RawMoments {
 }
 
 /// Binomial coefficient table up to 6.
-const fn binom(n: usize, k: usize) -> u128 {
+const fn binom_at(n: usize, k: usize) -> u128 {
     let mut r: u128 = 1;
     let mut i = 0;
     while i < k {
@@ -29,6 +29,26 @@ const fn binom(n: usize, k: usize) -> u128 {
         i += 1;
     }
     r
+}
+
+/// Pascal's triangle up to order 6, built at compile time.
+const BINOM: [[u128; N]; N] = {
+    let mut t = [[0u128; N]; N];
+    let mut n = 0;
+    while n < N {
+        let mut k = 0;
+        while k <= n {
+            t[n][k] = binom_at(n, k);
+            k += 1;
+        }
+        n += 1;
+    }
+    t
+};
+
+/// `n choose k` for `k <= n <= 6`.
+fn binom(n: usize, k: usize) -> u128 {
+    BINOM[n][k]
 }
 
 impl RawMoments {
@@ -65,19 +85,31 @@ impl RawMoments {
     }
 
     /// Moments about the integer origin `(a, b)`: `sum (u - a)^p (v - b)^q`, exact.
+    ///
+    /// The binomial shift is separable: first along `u` for every `q`, then along `v`.
     pub fn shifted(&self, a: i64, b: i64) -> [[i128; N]; N] {
+        let powers = |x: i64| {
+            let mut p = [1i128; N];
+            for k in 1..N {
+                p[k] = p[k - 1] * i128::from(-x);
+            }
+            p
+        };
+        let (pa, pb) = (powers(a), powers(b));
+        let mut along_u = [[0i128; N]; N];
+        for q in 0..N {
+            for p in 0..N - q {
+                along_u[p][q] = (0..=p)
+                    .map(|k| binom(p, k) as i128 * self.m[k][q] as i128 * pa[p - k])
+                    .sum();
+            }
+        }
         let mut out = [[0i128; N]; N];
-        let pow = |x: i64, k: usize| -> i128 { (0..k).fold(1i128, |acc, _| acc * i128::from(x)) };
         for p in 0..N {
             for q in 0..N - p {
-                let mut acc = 0i128;
-                for k in 0..=p {
-                    for l in 0..=q {
-                        let c = (binom(p, k) * binom(q, l)) as i128;
-                        acc += c * self.m[k][l] as i128 * pow(-a, p - k) * pow(-b, q - l);
-                    }
-                }
-                out[p][q] = acc;
+                out[p][q] = (0..=q)
+                    .map(|l| binom(q, l) as i128 * along_u[p][l] * pb[q - l])
+                    .sum();
             }
         }
         out
@@ -89,13 +121,30 @@ impl RawMoments {
         if m00 == 0 {
             return Err(VisionError::NoObject);
         }
-        // Integer origin nearest the centroid (round half up), exact.
-        let a = ((2 * self.m[1][0] + m00) / (2 * m00)) as i64;
-        let b = ((2 * self.m[0][1] + m00) / (2 * m00)) as i64;
+        // Integer origin nearest the centroid (round half up), exact; in 64 bits when the sums
+        // fit (every frame the crate reads), which is far cheaper than a 128-bit division.
+        let nearest = |m: u128| match (u64::try_from(2 * m + m00), u64::try_from(2 * m00)) {
+            (Ok(n), Ok(d)) => (n / d) as i64,
+            _ => ((2 * m + m00) / (2 * m00)) as i64,
+        };
+        let (a, b) = (nearest(self.m[1][0]), nearest(self.m[0][1]));
         let s = self.shifted(a, b);
         // Remaining offset of the centroid from (a, b), |d| <= 1/2.
         let du = s[1][0] as f64 / m00 as f64;
         let dv = s[0][1] as f64 / m00 as f64;
+        // The same terms, in the same order, as the direct double sum; the powers and the
+        // conversions are only computed once.
+        let (mut pu, mut pv) = ([0f64; N], [0f64; N]);
+        for k in 0..N {
+            pu[k] = (-du).powi(k as i32);
+            pv[k] = (-dv).powi(k as i32);
+        }
+        let mut sf = [[0f64; N]; N];
+        for p in 0..N {
+            for q in 0..N - p {
+                sf[p][q] = s[p][q] as f64;
+            }
+        }
         let mut mu = [[0f64; N]; N];
         for p in 0..N {
             for q in 0..N - p {
@@ -103,10 +152,7 @@ impl RawMoments {
                 for k in 0..=p {
                     for l in 0..=q {
                         let c = (binom(p, k) * binom(q, l)) as f64;
-                        acc += c
-                            * s[k][l] as f64
-                            * (-du).powi((p - k) as i32)
-                            * (-dv).powi((q - l) as i32);
+                        acc += c * sf[k][l] * pu[p - k] * pv[q - l];
                     }
                 }
                 mu[p][q] = acc;
