@@ -6,7 +6,6 @@
 //! Sign convention: `e = s - s_d`, `u = -k J^+ e` (see [`law`]).
 
 pub mod config;
-pub mod corners;
 pub mod error;
 pub mod law;
 pub mod points;

@@ -7,7 +7,7 @@
 //! different corner count (5 found where 4 were taught, Table 5-4) stops the law with
 //! [`ControlError::CornerCountMismatch`].
 
-use super::corners::{Pt, detect_corners};
+use crate::features::corners::{Pt, detect_corners};
 use super::law::{saturate, servo, twist_of};
 use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
 use crate::features::points::interaction as point_interaction;

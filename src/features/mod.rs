@@ -6,6 +6,7 @@
 //! - [`points`]: image points.
 //! - [`polygon`]: exact moments of polygons (tests, renderer).
 
+pub mod corners;
 pub mod error;
 pub mod interaction;
 pub mod jet;
