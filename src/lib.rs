@@ -1,7 +1,15 @@
 //! `ibvs`: image-based visual servoing of a 6-DOF eye-in-hand robot with image moments.
 //!
-//! Data flows one way: frame -> [`vision`] (pre-processing, mask, moments) -> [`features`] and
-//! interaction matrices -> [`control`] law -> [`robot`] -> camera ([`sim`]) -> next frame.
+//! Data flows one way: frame -> [`vision`] (pre-processing, mask, moments; [`fast`] and `gpu`
+//! are its fast twins) -> [`features`] and interaction matrices -> [`control`] law -> [`robot`]
+//! -> camera ([`sim`]) -> next frame. [`servo`] is one step of that loop for a real camera and
+//! arm; the simulator calls the same step.
+//!
+//! The types most programs need are re-exported here. Cargo features: `gpu` (the WGSL front
+//! end), `plots` (writing runs with plots), `study` (studies), `cli` (the `ibvs` binary; the
+//! default, with all of the above). `default-features = false` keeps the front end, features,
+//! control, robot, servo and simulator. Definitions: `docs/reference.md`; the map of the code:
+//! `docs/architecture.md`.
 #![deny(missing_docs)]
 // Index loops mirror the summation formulas (and the shaders) more plainly than iterator chains.
 #![allow(clippy::needless_range_loop)]
@@ -18,6 +26,20 @@ pub mod sim;
 #[cfg(feature = "study")]
 pub mod study;
 pub mod vision;
+
+pub use backend::{BackendError, BackendKind};
+pub use control::{CameraModel, ControlConfig, ControlError, Method};
+pub use fast::{FastExtractor, FrameProcessor};
+pub use features::{FeatureError, TahriFeatures, ThesisFeatures};
+#[cfg(feature = "gpu")]
+pub use gpu::{GpuContext, GpuError, GpuExtractor};
+pub use robot::{Chain, RobotError};
+pub use servo::{Action, Servo, ServoError, ServoSettings, Stop, StopCause, Tick, View};
+pub use sim::{Scenario, SimError, simulate};
+pub use vision::{
+    CentralMoments, FeatureExtractor, FrameResult, Params, RawMoments, ReferenceExtractor,
+    VisionError,
+};
 
 /// An error and its chain of sources, joined by ": " (how the command line prints errors).
 ///

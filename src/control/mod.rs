@@ -3,14 +3,14 @@
 //! Every law implements [`ServoLaw`]: taught once at the desired pose, then stepped once per
 //! frame with the moments (and, for the point law, the mask), the controller's camera model and
 //! a depth estimate; it returns the camera twist or a [`ControlError`] that says why it cannot.
-//! Sign convention: `e = s - s_d`, `u = -k J^+ e` (see [`law`]).
+//! Sign convention: `e = s - s_d`, `u = -k J^+ e` (see [`ServoLaw`]).
 
-pub mod config;
-pub mod error;
-pub mod law;
-pub mod points;
-pub mod sequencer;
-pub mod tahri;
+mod config;
+mod error;
+mod law;
+mod points;
+mod sequencer;
+mod tahri;
 
 pub use config::{ControlConfig, Gains, JacobianAt, Method, Stage3Depth, Stage4Tilt, Thresholds};
 pub use error::ControlError;

@@ -14,13 +14,13 @@
 //! # Ok::<(), ibvs::robot::RobotError>(())
 //! ```
 
-pub mod chain;
-pub mod depth;
-pub mod error;
-pub mod ik;
-pub mod kinematics;
-pub mod rate;
-pub mod urdf;
+mod chain;
+mod depth;
+mod error;
+mod ik;
+mod kinematics;
+mod rate;
+mod urdf;
 
 pub use chain::{Chain, ChainJoint, ChainLink, JointKind, JointLimits};
 pub use depth::optical_axis_depth;

@@ -42,7 +42,7 @@ pub enum SimError {
         /// The file (or built-in name).
         file: String,
         /// What went wrong.
-        source: crate::robot::RobotError,
+        source: Box<crate::robot::RobotError>,
     },
     /// A pose of the scenario cannot be reached by the robot.
     #[error("scenario {file}: the {which} camera pose is not reachable")]
@@ -52,13 +52,13 @@ pub enum SimError {
         /// `"taught"` or `"initial"`.
         which: &'static str,
         /// The inverse-kinematics error.
-        source: crate::robot::RobotError,
+        source: Box<crate::robot::RobotError>,
     },
     /// The camera sees no usable object at the taught pose, so nothing can be taught.
     #[error("teaching failed at the taught pose")]
     Teach {
         /// What failed.
-        source: crate::servo::ServoError,
+        source: Box<crate::servo::ServoError>,
     },
     /// Writing the outputs failed.
     #[error("cannot write {path}: {message}")]

@@ -1,11 +1,11 @@
 //! The closed-loop simulator: scenarios, renderer and the servo loop.
 //!
 //! A [`Scenario`] (TOML, `scenarios/*.toml`) describes the camera, the robot, the target, the
-//! scene's disturbances and the controller. [`render`] draws what the camera sees at a robot
+//! scene's disturbances and the controller. [`render()`] draws what the camera sees at a robot
 //! pose; [`run::simulate`] closes the loop through the vision front end and the control law and
-//! returns everything in memory; [`output`] writes it to disk (summary, log, frames, plots).
+//! returns everything in memory; `output` (feature `plots`) writes it to disk (summary, log, frames, plots).
 
-pub mod error;
+mod error;
 #[cfg(feature = "plots")]
 pub mod output;
 pub mod render;

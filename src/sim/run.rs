@@ -2,11 +2,11 @@
 //!
 //! Teaching (stage 1): inverse kinematics places the camera at the taught pose, the frame seen
 //! there is processed and the law records `s_d`. Then every iteration renders the frame at the
-//! robot's current pose, runs the front end, builds the controller's [`Observation`] (its camera
+//! robot's current pose, runs the front end, builds the controller's [`Observation`](crate::control::Observation) (its camera
 //! model, the eq. 3.54 depth estimate), steps the law, turns the camera twist into joint rates by
 //! resolved-rate control and integrates them over `dt`. The loop stops with a [`StopReason`].
 //!
-//! [`simulate`] returns everything in memory; [`super::output`] writes it.
+//! [`simulate`] returns everything in memory; `sim::output` (feature `plots`) writes it.
 
 use super::SimError;
 use super::render::{Frame, Scene, render};
@@ -261,7 +261,7 @@ const SINGULAR: f64 = 1e-3;
 fn robot_err(file: &str, e: robot::RobotError) -> SimError {
     SimError::Robot {
         file: file.to_string(),
-        source: e,
+        source: Box::new(e),
     }
 }
 
@@ -374,7 +374,7 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
         .map_err(|e| SimError::Unreachable {
             file: file.clone(),
             which: "taught",
-            source: e,
+            source: Box::new(e),
         })?
         .q;
     let q_taught: Vec<f64> = q_taught.iter().copied().collect();
@@ -431,7 +431,7 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
                     return Err(SimError::Unreachable {
                         file: file.clone(),
                         which: "initial",
-                        source: e,
+                        source: Box::new(e),
                     });
                 }
                 (None, None) => unreachable!("two IK attempts, each Ok or Err"),
@@ -488,7 +488,9 @@ pub fn simulate(
     let taught_frame = render(&scene, &cam_taught, 0);
     let (desired, taught_depth) = servo
         .teach_frame(extractor, &taught_frame.image, &q_taught)
-        .map_err(|e| SimError::Teach { source: e })?;
+        .map_err(|e| SimError::Teach {
+            source: Box::new(e),
+        })?;
     let model = servo.camera();
 
     let mut q = q_initial;

@@ -61,11 +61,6 @@ pub fn sig(x: f64, sig: usize) -> String {
     format!("{x:.decimals$}")
 }
 
-/// An optional number, `-` when absent.
-pub fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or_else(|| "-".into(), |v| sig(v, digits))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

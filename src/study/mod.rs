@@ -7,14 +7,14 @@
 
 pub mod compare;
 pub mod envelope;
-pub mod error;
-pub mod markdown;
+mod error;
+mod markdown;
 pub mod montecarlo;
 pub mod output;
 pub mod plot;
 pub mod sensitivity;
 pub mod simulated;
-pub mod statistics;
+mod statistics;
 
 pub use envelope::{Envelope, Scene, Start};
 pub use error::StudyError;

@@ -5,13 +5,13 @@
 
 pub mod closing;
 pub mod decompose;
-pub mod error;
-pub mod gain;
-pub mod input;
-pub mod moments;
-pub mod otsu;
-pub mod pipeline;
-pub mod speckle;
+mod error;
+mod gain;
+mod input;
+mod moments;
+mod otsu;
+mod pipeline;
+mod speckle;
 
 pub use closing::{close, dilate, disk_half_widths, erode};
 pub use error::{LoadError, VisionError};
