@@ -44,7 +44,7 @@ pub use vision::{
 /// An error and its chain of sources, joined by ": " (how the command line prints errors).
 ///
 /// ```
-/// let e = ibvs::vision::VisionError::EmptyImage;
+/// let e = ibvs::vision::VisionError::NoObject;
 /// assert_eq!(ibvs::error_chain(&e), e.to_string());
 /// ```
 pub fn error_chain(e: &dyn std::error::Error) -> String {

@@ -347,7 +347,7 @@ impl Servo {
                     law: None,
                     action: stop(
                         StopCause::ObjectLost,
-                        format!("object lost at iteration {it}: {e}"),
+                        format!("object lost at iteration {it}: {}", crate::error_chain(&e)),
                     ),
                 }
             }

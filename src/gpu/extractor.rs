@@ -54,7 +54,7 @@ type MapFlag = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
 type Output = Result<(FrameResult, Option<Stages>), VisionError>;
 
 fn backend(e: impl std::fmt::Display) -> VisionError {
-    VisionError::Backend(e.to_string())
+    VisionError::Backend(crate::vision::BackendFailure::message(e.to_string()))
 }
 
 fn map_read(buffer: &wgpu::Buffer) -> MapFlag {

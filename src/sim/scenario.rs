@@ -4,6 +4,7 @@
 //! names the file and the dotted key. Lengths are metres, angles degrees, image quantities pixels.
 
 use super::SimError;
+pub use super::target::Shape;
 use crate::control::ControlConfig;
 use crate::vision::Params;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -159,48 +160,6 @@ impl PoseSpec {
             UnitQuaternion::from_euler_angles(r, p, y),
         )
     }
-}
-
-/// The target's shape, in its own plane (`z = 0` of the target frame, metres).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Shape {
-    /// A rectangle centred on the origin, sides along x and y.
-    Rectangle {
-        /// Extent along x (m).
-        width: f64,
-        /// Extent along y (m).
-        height: f64,
-    },
-    /// An n-point star centred on the origin, the first tip on +x.
-    Star {
-        /// Number of tips (>= 3).
-        points: u32,
-        /// Radius of the tips (m).
-        outer_radius: f64,
-        /// Radius of the notches (m).
-        inner_radius: f64,
-        /// Scale of y against x (1 = regular). A regular star has an undefined orientation
-        /// (`mu20 = mu02`, `mu11 = 0`), so the thesis' alpha needs a slight stretch.
-        #[serde(default = "one")]
-        aspect: f64,
-    },
-    /// A date core: two circular arcs meeting at two sharp tips on the x axis.
-    DateCore {
-        /// Tip-to-tip length along x (m).
-        length: f64,
-        /// Largest width along y (m).
-        width: f64,
-    },
-    /// A simple polygon, vertices in order (either direction).
-    Polygon {
-        /// Vertices `[x, y]` (m), at least 3.
-        vertices: Vec<[f64; 2]>,
-    },
-}
-
-fn one() -> f64 {
-    1.0
 }
 
 /// The target object: a flat shape of one gray level at a pose in the world.

@@ -3,9 +3,51 @@
 //! Every outline lies in the `z = 0` plane of the target frame (metres) and runs
 //! counter-clockwise (positive signed area), so vertex order never flips a moment's sign.
 
-use super::scenario::Shape;
 use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// The target's shape, in its own plane (`z = 0` of the target frame, metres).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// A rectangle centred on the origin, sides along x and y.
+    Rectangle {
+        /// Extent along x (m).
+        width: f64,
+        /// Extent along y (m).
+        height: f64,
+    },
+    /// An n-point star centred on the origin, the first tip on +x.
+    Star {
+        /// Number of tips (>= 3).
+        points: u32,
+        /// Radius of the tips (m).
+        outer_radius: f64,
+        /// Radius of the notches (m).
+        inner_radius: f64,
+        /// Scale of y against x (1 = regular). A regular star has an undefined orientation
+        /// (`mu20 = mu02`, `mu11 = 0`), so the thesis' alpha needs a slight stretch.
+        #[serde(default = "one")]
+        aspect: f64,
+    },
+    /// A date core: two circular arcs meeting at two sharp tips on the x axis.
+    DateCore {
+        /// Tip-to-tip length along x (m).
+        length: f64,
+        /// Largest width along y (m).
+        width: f64,
+    },
+    /// A simple polygon, vertices in order (either direction).
+    Polygon {
+        /// Vertices `[x, y]` (m), at least 3.
+        vertices: Vec<[f64; 2]>,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
 
 /// Segments per arc of the date core: the chord error at the tips' radius stays far below a
 /// pixel at any distance a scenario uses.

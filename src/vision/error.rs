@@ -49,9 +49,54 @@ pub enum VisionError {
         got: usize,
     },
     /// The backend (e.g. the GPU device) failed while processing the frame.
-    #[error("the backend failed: {0}")]
-    Backend(String),
+    #[error("the backend failed")]
+    Backend(#[source] BackendFailure),
 }
+
+/// A backend's own error (the GPU's, for one), kept whole as the [`VisionError::Backend`]
+/// source. Two failures are equal when they say the same.
+#[derive(Debug, Clone)]
+pub struct BackendFailure(pub std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl BackendFailure {
+    /// Wraps a backend's error.
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(std::sync::Arc::new(e))
+    }
+
+    /// A failure the backend only describes in words (a poisoned lock, a lost callback).
+    pub fn message(text: impl Into<String>) -> Self {
+        #[derive(Debug)]
+        struct Message(String);
+        impl std::fmt::Display for Message {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(&self.0)
+            }
+        }
+        impl std::error::Error for Message {}
+        Self::new(Message(text.into()))
+    }
+}
+
+impl std::fmt::Display for BackendFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for BackendFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl PartialEq for BackendFailure {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl Eq for BackendFailure {}
 
 /// Why an image file could not be read as a gray frame. Every message names the file.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]

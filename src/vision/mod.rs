@@ -14,7 +14,7 @@ mod pipeline;
 mod speckle;
 
 pub use closing::{close, dilate, disk_half_widths, erode};
-pub use error::{LoadError, VisionError};
+pub use error::{BackendFailure, LoadError, VisionError};
 pub use gain::{GainTable, enhance};
 pub use input::{load_gray, load_mask};
 pub use moments::{CentralMoments, MAX_ORDER, RawMoments};
