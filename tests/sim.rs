@@ -327,3 +327,48 @@ fn cli_lists_shows_and_runs_scenarios() {
     assert!(String::from_utf8_lossy(&e.stderr).contains("no-such-scenario"));
     assert!(!bad.exists());
 }
+
+/// `ibvs scenario check` runs everything `run` does before its loop (robot, tip, taught and
+/// initial poses by IK, the taught view): each broken variant of task1 is refused with the key or
+/// file that is wrong, and the intact one is `ok`.
+#[test]
+fn scenario_check_refuses_what_run_would_refuse() {
+    let dir = tempfile::tempdir().unwrap();
+    let shown = ibvs(&["scenario", "show", "task1"]);
+    let task1 = String::from_utf8(shown.stdout).unwrap();
+    let cases: [(&str, &str, &str, &str); 4] = [
+        ("intact", "", "", "ok"),
+        (
+            "tip",
+            "tip = \"camera_optical_frame\"",
+            "tip = \"nowhere\"",
+            "nowhere",
+        ),
+        (
+            "unreachable",
+            "camera = { position = [0.5993, -0.0812, 0.4207]",
+            "camera = { position = [5.0, 4.0, 3.0]",
+            "initial camera pose is not reachable",
+        ),
+        // The target as bright as the table: nothing to see at the taught pose.
+        ("unseen", "gray = 40", "gray = 200", "teaching failed"),
+    ];
+    for (name, from, to, expect) in cases {
+        let text = if from.is_empty() {
+            task1.clone()
+        } else {
+            assert!(task1.contains(from), "{name}: task1 no longer has {from:?}");
+            task1.replace(from, to)
+        };
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = ibvs(&["scenario", "check", path.to_str().unwrap()]);
+        let said = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(out.status.success(), name == "intact", "{name}: {said}");
+        assert!(said.contains(expect), "{name}: {said}");
+    }
+}

@@ -39,7 +39,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Check { scenario } => {
-            Scenario::load(&scenario)?;
+            // Everything `run` does before its first iteration: the robot loaded, the taught and
+            // initial poses placed, the taught view seen and taught.
+            let (sc, source) = Scenario::load(&scenario)?;
+            let mut front = ibvs::fast::FastExtractor::with_params(sc.vision);
+            ibvs::sim::run::check(&sc, &source, &mut front)?;
             println!("ok");
             Ok(())
         }

@@ -356,7 +356,8 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
     let file = source.label.clone();
     sc.validate(&file)?;
     let urdf = sc.urdf_text(source)?;
-    let chain = robot::Chain::from_urdf_str(&urdf, &sc.robot.root, &sc.robot.tip)
+    let chain = robot::UrdfTree::from_str_named(&urdf, &sc.urdf_origin(source))
+        .and_then(|t| t.chain(&sc.robot.root, &sc.robot.tip))
         .map_err(|e| robot_err(&file, e))?;
     let scene = Scene::from_scenario(sc);
     let target_pose = sc.target.pose.isometry();
@@ -461,6 +462,24 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
         target_symmetry,
         q_initial,
     })
+}
+
+/// Everything [`simulate`] does before its loop, without keeping anything: [`setup`], then the
+/// taught frame rendered and taught to the servo on `extractor`. `Ok` exactly when a run gets
+/// past its set-up.
+pub fn check(
+    sc: &Scenario,
+    source: &Source,
+    extractor: &mut dyn FeatureExtractor,
+) -> Result<(), SimError> {
+    let mut s = setup(sc, source)?;
+    let taught_frame = render(&s.scene, &s.cam_taught, 0);
+    s.servo
+        .teach_frame(extractor, &taught_frame.image, &s.q_taught)
+        .map_err(|e| SimError::Teach {
+            source: Box::new(e),
+        })?;
+    Ok(())
 }
 
 /// Runs a scenario's closed loop with the given front end: [`setup`], teaching at the taught

@@ -365,6 +365,17 @@ impl Scenario {
         ))
     }
 
+    /// How errors name the scenario's robot description: its path, or `builtin:NAME`.
+    pub fn urdf_origin(&self, source: &Source) -> String {
+        if self.robot.urdf.starts_with("builtin:") {
+            return self.robot.urdf.clone();
+        }
+        match &source.dir {
+            Some(d) => d.join(&self.robot.urdf).display().to_string(),
+            None => self.robot.urdf.clone(),
+        }
+    }
+
     /// The URDF text of the scenario's robot.
     pub fn urdf_text(&self, source: &Source) -> Result<String, SimError> {
         if let Some(name) = self.robot.urdf.strip_prefix("builtin:") {
