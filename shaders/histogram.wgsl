@@ -1,14 +1,12 @@
 // The 256-bin histogram of the enhanced frame (input of Otsu's method, eq. 2.8), equal to
 // `vision::histogram`: counts in workgroup atomics, then one global atomic add per bin.
-// `struct Params` comes from params.wgsl, prepended to this source.
+// `struct Params` and the constants come from params.wgsl, prepended to this source.
 
 @group(0) @binding(0) var<uniform> params: Params;
 
 @group(0) @binding(1) var<storage, read> src: array<u32>;
-@group(0) @binding(2) var<storage, read_write> hist: array<atomic<u32>, 256>;
-
-// Keep in sync with `frame::WORDS_PER_GROUP`.
-const WORDS_PER_GROUP: u32 = 1024u;
+// 256 bins per frame of the batch.
+@group(0) @binding(2) var<storage, read_write> hist: array<atomic<u32>>;
 
 var<workgroup> local_hist: array<atomic<u32>, 256>;
 
@@ -16,11 +14,12 @@ var<workgroup> local_hist: array<atomic<u32>, 256>;
 fn histogram(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     atomicStore(&local_hist[lid], 0u);
     workgroupBarrier();
-    let total = params.stride * params.height;
+    let total = params.frame_words;
+    let frame = wid.z * params.frame_words;
     for (var j = 0u; j < 4u; j++) {
         let k = wid.x * WORDS_PER_GROUP + j * 256u + lid;
         if k < total {
-            let word = src[k];
+            let word = src[frame + k];
             let x0 = 4u * (k % params.stride);
             for (var b = 0u; b < 4u; b++) {
                 // Padding bytes past the row's end are not pixels.
@@ -33,6 +32,6 @@ fn histogram(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_in
     workgroupBarrier();
     let c = atomicLoad(&local_hist[lid]);
     if c > 0u {
-        atomicAdd(&hist[lid], c);
+        atomicAdd(&hist[wid.z * 256u + lid], c);
     }
 }

@@ -14,14 +14,16 @@ fn unpack(@builtin(global_invocation_id) gid: vec3<u32>) {
     if xw >= params.stride || y >= params.height {
         return;
     }
+    // Frame z's bytes start at word z * ceil(width * height / 4) of the upload.
+    let raw_base = gid.z * ((params.width * params.height + 3u) / 4u);
     var word = 0u;
     for (var b = 0u; b < 4u; b++) {
         let x = 4u * xw + b;
         // Padding bytes stay 0 so the pixel sum can read whole words.
         if x < params.width {
             let j = y * params.width + x;
-            word |= ((raw[j / 4u] >> (8u * (j % 4u))) & 0xffu) << (8u * b);
+            word |= ((raw[raw_base + j / 4u] >> (8u * (j % 4u))) & 0xffu) << (8u * b);
         }
     }
-    dst[y * params.stride + xw] = word;
+    dst[gid.z * params.frame_words + y * params.stride + xw] = word;
 }

@@ -1,41 +1,89 @@
-// Raw moments of the mask (thesis eq. 3.1, REFERENCE.md 3) per 16x16 tile, in tile-local
-// coordinates (u', v') in 0..16: s_pq = sum over object pixels of u'^p v'^q for p + q <= 6, the
-// 28 values in the order p = 0..6, q = 0..6-p. The CPU shifts each tile to its origin exactly in
-// u128 (`moments::combine`).
+// Raw moments of the mask (thesis eq. 3.1, docs/reference.md 3), reduced on the GPU to one exact
+// set of 28 wide integers per frame. Twin: `gpu::moments::moments_group` (same steps on the CPU).
+// `struct Params` and the constants come from params.wgsl, the wide arithmetic from wide.wgsl,
+// both prepended to this source.
 //
-// Why u32 cannot overflow: s_pq <= (sum_{i<16} i^p) * (sum_{j<16} j^q), whose largest value over
-// p + q <= 6 is 16 * sum_{i<16} i^6 = 487,726,720 < 2^32 (checked by
-// `moments::tests::tile_sums_fit_u32`); every partial sum below is bounded by it too.
-// `struct Params` comes from params.wgsl, prepended to this source.
+// A workgroup takes 16 tiles of MOMENT_TILE x MOMENT_TILE pixels of one tile row of frame z:
+// 1. per tile, s_kl = sum over object pixels of u'^k v'^l in tile-local coordinates (u', v') in
+//    0..16, in u32: s_kl <= (sum_{i<16} i^k)(sum_{j<16} j^l) <= 487,726,720 < 2^32 (checked by
+//    `moments::tests::tile_sums_fit_u32`);
+// 2. per tile and (p, l), the shift to the frame's column origin x0 = 16 tx:
+//    a_pl = sum_k C(p,k) x0^(p-k) s_kl (Horner in x0), in 4 words;
+// 3. a_pl summed over the workgroup's tiles;
+// 4. per (p, q), the shift to the row origin y0 = 16 ty: m_pq = sum_l C(q,l) y0^(q-l) a_pl,
+//    added into the frame's record with 32-bit atomics and carries (exact, any order).
+// Every intermediate is a sum of non-negative terms of m_pq, and m_pq < 2^127 for frames of
+// sides up to vision::MAX_SIDE, so 4 words never wrap.
 
 @group(0) @binding(0) var<uniform> params: Params;
-
 @group(0) @binding(1) var<storage, read> mask: array<u32>;
-@group(0) @binding(2) var<storage, read_write> tiles: array<u32>;
+@group(0) @binding(2) var<storage, read_write> results: array<atomic<u32>>;
 
-const TILE: u32 = 16u;
-const NM: u32 = 28u;
+const GROUP_TILES: u32 = 16u;
 
-// 16 tiles of one tile row per workgroup: thread (x, y) sums row x of tile y.
 var<workgroup> acc: array<atomic<u32>, 448>;
+var<workgroup> part: array<array<u32, 4>, 448>;
+var<workgroup> row: array<array<u32, 4>, 28>;
+
+// Position of m_pq among the 28 (order p = 0..6, q = 0..6-p).
+fn moment_index(p: u32, q: u32) -> u32 {
+    return p * 7u - p * (p - 1u) / 2u + q;
+}
+
+// The (p, q) of position e.
+fn moment_pq(e: u32) -> vec2<u32> {
+    var p = 0u;
+    var start = 0u;
+    while start + 7u - p <= e {
+        start += 7u - p;
+        p++;
+    }
+    return vec2<u32>(p, e - start);
+}
+
+fn binomial(n: u32, k: u32) -> u32 {
+    var c = 1u;
+    for (var i = 0u; i < k; i++) {
+        c = c * (n - i) / (i + 1u);
+    }
+    return c;
+}
+
+fn atomic_add_wide(base: u32, v: array<u32, 4>) {
+    var carry = 0u;
+    for (var k = 0u; k < 4u; k++) {
+        var next = 0u;
+        if v[k] != 0u {
+            let old = atomicAdd(&results[base + k], v[k]);
+            next += select(0u, 1u, old + v[k] < old);
+        }
+        if carry != 0u {
+            let old = atomicAdd(&results[base + k], carry);
+            next += select(0u, 1u, old + carry < old);
+        }
+        carry = next;
+    }
+}
 
 @compute @workgroup_size(16, 16)
 fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let lin = lid.y * 16u + lid.x;
+    let z = wid.z;
     atomicStore(&acc[lin], 0u);
-    if lin + 256u < 16u * NM {
+    if lin + 256u < GROUP_TILES * MOMENT_COUNT {
         atomicStore(&acc[lin + 256u], 0u);
     }
     workgroupBarrier();
-    let tx = wid.x * 16u + lid.y;
+    // 1. Thread (x, y) sums row x of tile y of the group.
+    let tx = wid.x * GROUP_TILES + lid.y;
     let vl = lid.x;
-    let v = wid.y * TILE + vl;
+    let v = wid.y * MOMENT_TILE + vl;
     if tx < params.tiles_x && v < params.height {
-        // Power sums of the row, s[p] = sum of u'^p over its object pixels.
         var s = array<u32, 7>(0u, 0u, 0u, 0u, 0u, 0u, 0u);
-        for (var i = 0u; i < TILE; i++) {
-            let u = tx * TILE + i;
-            if u < params.width && ((mask[v * params.stride + u / 4u] >> (8u * (u % 4u))) & 0xffu) != 0u {
+        let row_base = z * params.frame_words + v * params.stride;
+        for (var i = 0u; i < MOMENT_TILE; i++) {
+            let u = tx * MOMENT_TILE + i;
+            if u < params.width && ((mask[row_base + u / 4u] >> (8u * (u % 4u))) & 0xffu) != 0u {
                 var pw = 1u;
                 for (var p = 0u; p < 7u; p++) {
                     s[p] += pw;
@@ -48,7 +96,7 @@ fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) 
             for (var p = 0u; p < 7u; p++) {
                 var vq = 1u;
                 for (var q = 0u; q < 7u - p; q++) {
-                    atomicAdd(&acc[lid.y * NM + k], s[p] * vq);
+                    atomicAdd(&acc[lid.y * MOMENT_COUNT + k], s[p] * vq);
                     vq *= vl;
                     k++;
                 }
@@ -56,10 +104,40 @@ fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) 
         }
     }
     workgroupBarrier();
-    for (var e = lin; e < 16u * NM; e += 256u) {
-        let t = wid.x * 16u + e / NM;
-        if t < params.tiles_x {
-            tiles[(wid.y * params.tiles_x + t) * NM + e % NM] = atomicLoad(&acc[e]);
+    // 2. Shift each tile to its column origin.
+    for (var idx = lin; idx < GROUP_TILES * MOMENT_COUNT; idx += 256u) {
+        let t = idx / MOMENT_COUNT;
+        let pl = moment_pq(idx % MOMENT_COUNT);
+        var a = array<u32, 4>(0u, 0u, 0u, 0u);
+        if atomicLoad(&acc[t * MOMENT_COUNT]) > 0u {
+            let x0 = (wid.x * GROUP_TILES + t) * MOMENT_TILE;
+            for (var k = 0u; k <= pl.x; k++) {
+                let c = mul32(binomial(pl.x, k), atomicLoad(&acc[t * MOMENT_COUNT + moment_index(k, pl.y)]));
+                a = add4(mul4(a, x0), array<u32, 4>(c.x, c.y, 0u, 0u));
+            }
+        }
+        part[idx] = a;
+    }
+    workgroupBarrier();
+    // 3. Sum over the group's tiles.
+    if lin < MOMENT_COUNT {
+        var a = array<u32, 4>(0u, 0u, 0u, 0u);
+        for (var t = 0u; t < GROUP_TILES; t++) {
+            a = add4(a, part[t * MOMENT_COUNT + lin]);
+        }
+        row[lin] = a;
+    }
+    workgroupBarrier();
+    // 4. Shift to the row origin and add into the frame's record.
+    if lin < MOMENT_COUNT {
+        let pq = moment_pq(lin);
+        let y0 = wid.y * MOMENT_TILE;
+        var m = array<u32, 4>(0u, 0u, 0u, 0u);
+        for (var l = 0u; l <= pq.y; l++) {
+            m = add4(mul4(m, y0), mul4(row[moment_index(pq.x, l)], binomial(pq.y, l)));
+        }
+        if (m[0] | m[1] | m[2] | m[3]) != 0u {
+            atomic_add_wide(z * RESULT_WORDS + RESULT_MOMENTS + lin * WIDE_WORDS, m);
         }
     }
 }

@@ -1,156 +1,192 @@
-// Grayscale dilation and erosion with the flat disk of radius params.radius (thesis 2.2,
-// REFERENCE.md 2.2), equal to `vision::closing`: only in-image pixels take part.
-// Erosion is computed as 255 - dilate(255 - I), which is exact for u8 and turns the erosion's
-// 255 border into the dilation's 0 border, so one loop serves both.
-// `struct Params` comes from params.wgsl, prepended to this source.
+// Grayscale dilation and erosion with the flat disk (thesis 2.2, docs/reference.md 2.2), equal
+// to `vision::closing`: only in-image pixels take part. Twin: `gpu::morph::twin` (the same
+// entry points on the CPU, same steps, same words).
+//
+// Erosion is computed as 255 - dilate(255 - I), exact for u8, which turns the erosion's 255
+// border into the dilation's 0 border: every pass below is a dilation (a max).
+//
+// Two schemes, chosen per radius in `gpu::morph::Plan`:
+// - The disk as a Minkowski sum of small factors (`vision::decompose::disk_decomposition`):
+//   one `combine` pass per pair of points, or per row or column doubling step of a square, or
+//   for a square's four tips. The passes run on a padded region around the image (0 outside the
+//   image, margins as wide as the whole sum reaches), so each intermediate is exact wherever a
+//   later pass reads it; `transfer` moves images in and out of that region.
+// - Otherwise the disk's chords with a sparse table per row: `chord_level` builds level k
+//   (max over 2^k pixels) from level k - 1, `chords` takes each chord of the disk, clipped to
+//   the image, as the max of two entries of one level: O(r) per pixel.
+// `struct Params` comes from params.wgsl, prepended to this source (unused here).
 
-@group(0) @binding(0) var<uniform> params: Params;
+// Keep in sync with `gpu::params::Step` (same fields, same order, all 32-bit).
+struct Step {
+    width: u32,
+    height: u32,
+    cols: u32,
+    rows: u32,
+    dst_base: u32,
+    dst_stride: u32,
+    dst_frame: u32,
+    dst_x0: u32,
+    dst_y0: u32,
+    src_base: u32,
+    src_stride: u32,
+    src_frame: u32,
+    src_x0: u32,
+    src_y0: u32,
+    count: u32,
+    inv: u32,
+    ox0: i32,
+    oy0: i32,
+    ox1: i32,
+    oy1: i32,
+    ox2: i32,
+    oy2: i32,
+    ox3: i32,
+    oy3: i32,
+}
 
+@group(0) @binding(0) var<uniform> step: Step;
 @group(0) @binding(1) var<storage, read> src: array<u32>;
-@group(0) @binding(2) var<storage, read_write> dst: array<u32>;
+@group(0) @binding(2) var<storage, read> sq: array<u32>;
+@group(0) @binding(3) var<storage, read_write> dst: array<u32>;
+@group(0) @binding(4) var<storage, read_write> levels: array<u32>;
+@group(0) @binding(5) var<storage, read> half_widths: array<u32>;
 
-// Output tile of 64x16 pixels (16x16 threads, 4 pixels each) plus an r-wide apron, one u32 per
-// pixel. Keep TILE_CAP in sync with `morph::TILE_CAP`: the tiled path needs
-// (64 + 2r) * (16 + 2r) <= TILE_CAP, i.e. r <= 13; larger radii use the direct entry points.
-const TILE_W: u32 = 64u;
-const TILE_H: u32 = 16u;
-const TILE_CAP: u32 = 3840u;
-var<workgroup> tile: array<u32, TILE_CAP>;
-
-fn pixel(x: u32, y: u32) -> u32 {
-    return (src[y * params.stride + x / 4u] >> (8u * (x % 4u))) & 0xffu;
+// Byte-wise maximum of two words of 4 pixels.
+fn max4(a: u32, b: u32) -> u32 {
+    // Per byte 0x80 + low7(a) - low7(b): no borrow crosses a byte; bit 7 is low7(a) >= low7(b).
+    let x = (a | 0x80808080u) - (b & 0x7f7f7f7fu);
+    let ge = ((a & ~b) | (~(a ^ b) & x)) & 0x80808080u;
+    let m = (ge >> 7u) * 0xffu;
+    return (a & m) | (b & ~m);
 }
 
-// Largest w with w^2 + dy^2 <= r^2 (`vision::disk_half_widths`), exact after the fix-ups.
-fn half_width(r: i32, dy: i32) -> i32 {
-    let rem = r * r - dy * dy;
-    var w = i32(sqrt(f32(rem)));
-    while w * w > rem {
-        w -= 1;
+// The 4 pixels of `src` from column x (any alignment) of row y, relative to word `origin`.
+fn read_src(origin: u32, stride: u32, x: i32, y: i32) -> u32 {
+    let wi = u32(i32(origin) + y * i32(stride) + (x >> 2u));
+    let sh = u32(x & 3) * 8u;
+    let lo = src[wi];
+    if sh == 0u {
+        return lo;
     }
-    while (w + 1) * (w + 1) <= rem {
-        w += 1;
-    }
-    return w;
+    return (lo >> sh) | (src[wi + 1u] << (32u - sh));
 }
 
-fn store_word(xw: u32, y: u32, acc: vec4<u32>, inv: u32) {
+// dst = max(sq, src at each of the `count` offsets), on regions of the same geometry.
+@compute @workgroup_size(16, 16)
+fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cw = gid.x;
+    let r = gid.y;
+    if cw >= step.cols || r >= step.rows {
+        return;
+    }
+    let origin = gid.z * step.src_frame + step.src_base;
+    let x = i32(4u * cw);
+    let y = i32(r);
+    var v = sq[origin + r * step.src_stride + cw];
+    v = max4(v, read_src(origin, step.src_stride, x + step.ox0, y + step.oy0));
+    if step.count > 1u {
+        v = max4(v, read_src(origin, step.src_stride, x + step.ox1, y + step.oy1));
+    }
+    if step.count > 2u {
+        v = max4(v, read_src(origin, step.src_stride, x + step.ox2, y + step.oy2));
+    }
+    if step.count > 3u {
+        v = max4(v, read_src(origin, step.src_stride, x + step.ox3, y + step.oy3));
+    }
+    dst[gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
+}
+
+// Writes every word of the destination region: the source image read at offset (ox0, oy0)
+// where the word holds image pixels (bytes past the image's last column 0), else 0; each pixel
+// XOR `inv`.
+@compute @workgroup_size(16, 16)
+fn transfer(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cw = gid.x;
+    let r = gid.y;
+    if cw >= step.cols || r >= step.rows {
+        return;
+    }
+    let px = i32(4u * cw) - i32(step.dst_x0);
+    let py = i32(r) - i32(step.dst_y0);
+    var v = 0u;
+    if px >= 0 && py >= 0 && px < i32(step.width) && py < i32(step.height) {
+        let origin = gid.z * step.src_frame + step.src_base;
+        v = read_src(origin, step.src_stride, i32(step.src_x0) + px + step.ox0, i32(step.src_y0) + py + step.oy0);
+        v ^= step.inv * 0x01010101u;
+        let valid = step.width - u32(px);
+        if valid < 4u {
+            v &= (1u << (8u * valid)) - 1u;
+        }
+    }
+    dst[gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
+}
+
+// Level k of the sparse table from level k - 1 (regions at src_base and dst_base of `levels`):
+// max of the pixel and the one ox0 = 2^(k-1) to its right; pixels past the row read 0.
+@compute @workgroup_size(16, 16)
+fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cw = gid.x;
+    let r = gid.y;
+    if cw >= step.cols || r >= step.rows {
+        return;
+    }
+    let row = gid.z * step.src_frame + step.src_base + r * step.src_stride;
+    let a = levels[row + cw];
+    let x = 4u * cw + u32(step.ox0);
+    let wi = x / 4u;
+    let sh = (x % 4u) * 8u;
+    var lo = 0u;
+    var hi = 0u;
+    if wi < step.cols {
+        lo = levels[row + wi];
+    }
+    if wi + 1u < step.cols {
+        hi = levels[row + wi + 1u];
+    }
+    var b = lo;
+    if sh != 0u {
+        b = (lo >> sh) | (hi << (32u - sh));
+    }
+    levels[gid.z * step.src_frame + step.dst_base + r * step.src_stride + cw] = max4(a, b);
+}
+
+// Pixel x of row y of level k (`src_base` = words per level).
+fn level_pixel(frame: u32, k: u32, y: u32, x: u32) -> u32 {
+    let w = levels[frame + k * step.src_base + y * step.src_stride + x / 4u];
+    return (w >> (8u * (x % 4u))) & 0xffu;
+}
+
+// The dilation with disk(count) from the sparse table: per pixel and chord row, the chord
+// clipped to the image is the max of two level entries; each pixel XOR `inv`.
+@compute @workgroup_size(16, 16)
+fn chords(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cw = gid.x;
+    let y = gid.y;
+    if cw >= step.cols || y >= step.rows {
+        return;
+    }
+    let frame = gid.z * step.src_frame;
+    let r = i32(step.count);
+    let h = i32(step.height);
+    let w = i32(step.width);
+    let dy0 = max(-r, -i32(y));
+    let dy1 = min(r, h - 1 - i32(y));
     var word = 0u;
     for (var b = 0u; b < 4u; b++) {
-        if 4u * xw + b < params.width {
-            word |= (acc[b] ^ inv) << (8u * b);
+        let x = i32(4u * cw + b);
+        if x >= w {
+            break;
         }
-    }
-    dst[y * params.stride + xw] = word;
-}
-
-fn morph_tiled(wid: vec3<u32>, lid: vec3<u32>, inv: u32) {
-    let r = i32(params.radius);
-    let ext_w = TILE_W + 2u * params.radius;
-    let ext_h = TILE_H + 2u * params.radius;
-    let ox = i32(wid.x * TILE_W) - r;
-    let oy = i32(wid.y * TILE_H) - r;
-    for (var i = lid.y * 16u + lid.x; i < ext_w * ext_h; i += 256u) {
-        let gx = ox + i32(i % ext_w);
-        let gy = oy + i32(i / ext_w);
-        // Out-of-image pixels are the neutral 0 of the (inverted) dilation.
-        var v = 0u;
-        if gx >= 0 && gy >= 0 && u32(gx) < params.width && u32(gy) < params.height {
-            v = pixel(u32(gx), u32(gy)) ^ inv;
+        var acc = 0u;
+        for (var dy = dy0; dy <= dy1; dy++) {
+            let hw = i32(half_widths[u32(dy + r)]);
+            let a = max(x - hw, 0);
+            let e = min(x + hw, w - 1);
+            let k = firstLeadingBit(u32(e - a + 1));
+            let yy = u32(i32(y) + dy);
+            acc = max(acc, max(level_pixel(frame, k, yy, u32(a)), level_pixel(frame, k, yy, u32(e + 1 - (1 << k)))));
         }
-        tile[i] = v;
+        word |= (acc ^ step.inv) << (8u * b);
     }
-    workgroupBarrier();
-    let xw = wid.x * (TILE_W / 4u) + lid.x;
-    let y = wid.y * TILE_H + lid.y;
-    if xw >= params.stride || y >= params.height {
-        return;
-    }
-    var acc = vec4<u32>(0u);
-    let c0 = i32(4u * lid.x) + r;
-    for (var dy = -r; dy <= r; dy++) {
-        let hw = half_width(r, dy);
-        let row = (lid.y + u32(dy + r)) * ext_w;
-        if hw >= 2 {
-            // The chords of the thread's 4 pixels, [c0 + b - hw, c0 + b + hw], share the core
-            // [c0 + 3 - hw, c0 + hw]; each pixel adds 3 of the 6 values around it.
-            var mid = 0u;
-            for (var x = c0 + 3 - hw; x <= c0 + hw; x++) {
-                mid = max(mid, tile[row + u32(x)]);
-            }
-            let l0 = tile[row + u32(c0 - hw)];
-            let l1 = tile[row + u32(c0 + 1 - hw)];
-            let l2 = tile[row + u32(c0 + 2 - hw)];
-            let r1 = tile[row + u32(c0 + hw + 1)];
-            let r2 = tile[row + u32(c0 + hw + 2)];
-            let r3 = tile[row + u32(c0 + hw + 3)];
-            acc = max(acc, vec4<u32>(
-                max(mid, max(l0, max(l1, l2))),
-                max(mid, max(l1, max(l2, r1))),
-                max(mid, max(l2, max(r1, r2))),
-                max(mid, max(r1, max(r2, r3))),
-            ));
-        } else {
-            for (var b = 0u; b < 4u; b++) {
-                let cx = c0 + i32(b);
-                var m = acc[b];
-                for (var dx = -hw; dx <= hw; dx++) {
-                    m = max(m, tile[row + u32(cx + dx)]);
-                }
-                acc[b] = m;
-            }
-        }
-    }
-    store_word(xw, y, acc, inv);
-}
-
-fn morph_direct(gid: vec3<u32>, inv: u32) {
-    let xw = gid.x;
-    let y = gid.y;
-    if xw >= params.stride || y >= params.height {
-        return;
-    }
-    let r = i32(params.radius);
-    let w = i32(params.width);
-    let h = i32(params.height);
-    var acc = vec4<u32>(0u);
-    for (var dy = -r; dy <= r; dy++) {
-        let yy = i32(y) + dy;
-        if yy < 0 || yy >= h {
-            continue;
-        }
-        let hw = half_width(r, dy);
-        for (var b = 0u; b < 4u; b++) {
-            let x = i32(4u * xw + b);
-            if x >= w {
-                continue;
-            }
-            var m = acc[b];
-            for (var xx = max(x - hw, 0); xx <= min(x + hw, w - 1); xx++) {
-                m = max(m, pixel(u32(xx), u32(yy)) ^ inv);
-            }
-            acc[b] = m;
-        }
-    }
-    store_word(xw, y, acc, inv);
-}
-
-@compute @workgroup_size(16, 16)
-fn dilate_tiled(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
-    morph_tiled(wid, lid, 0u);
-}
-
-@compute @workgroup_size(16, 16)
-fn erode_tiled(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
-    morph_tiled(wid, lid, 0xffu);
-}
-
-@compute @workgroup_size(16, 16)
-fn dilate_direct(@builtin(global_invocation_id) gid: vec3<u32>) {
-    morph_direct(gid, 0u);
-}
-
-@compute @workgroup_size(16, 16)
-fn erode_direct(@builtin(global_invocation_id) gid: vec3<u32>) {
-    morph_direct(gid, 0xffu);
+    dst[gid.z * step.dst_frame + step.dst_base + y * step.dst_stride + cw] = word;
 }

@@ -1,13 +1,16 @@
-//! Every WGSL shader parses and validates with naga (no GPU needed), and the `Params` struct it
-//! gets from `shaders/params.wgsl` matches `ibvs::gpu::Params` field for field.
+//! Every WGSL shader parses and validates with naga (no GPU needed); the `Params` struct each
+//! gets from `shaders/params.wgsl` matches `ibvs::gpu::Params` field for field, `struct Step`
+//! of `morph.wgsl` matches `ibvs::gpu::params::Step`, and the shared constants have the values
+//! of `ibvs::gpu::params::CONSTANTS`.
 
 use ibvs::gpu;
 
-const SHADERS: [(&str, &str); 6] = [
+const SHADERS: [(&str, &str); 7] = [
     ("layout.wgsl", gpu::layout::SOURCE),
     ("morph.wgsl", gpu::morph::SOURCE),
     ("gain.wgsl", gpu::gain::SOURCE),
     ("histogram.wgsl", gpu::histogram::SOURCE),
+    ("otsu.wgsl", gpu::otsu::SOURCE),
     ("binarize.wgsl", gpu::binarize::SOURCE),
     ("moments.wgsl", gpu::moments::SOURCE),
 ];
@@ -33,32 +36,89 @@ fn every_shader_validates() {
     }
 }
 
+/// Checks that `module` declares struct `ty_name` with `fields`, packed 32-bit scalars.
+fn check_struct(name: &str, module: &naga::Module, ty_name: &str, fields: &[&str], size: usize) {
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(ty_name))
+        .unwrap_or_else(|| panic!("{name} declares no {ty_name}"));
+    let naga::TypeInner::Struct { members, span } = &ty.inner else {
+        panic!("{name}: {ty_name} is not a struct");
+    };
+    let names: Vec<&str> = members.iter().filter_map(|m| m.name.as_deref()).collect();
+    assert_eq!(names, fields, "{name}: {ty_name} fields");
+    for (i, m) in members.iter().enumerate() {
+        assert_eq!(m.offset, 4 * i as u32, "{name}: offset of {:?}", m.name);
+        let inner = &module.types[m.ty].inner;
+        assert!(
+            *inner == naga::TypeInner::Scalar(naga::Scalar::U32)
+                || *inner == naga::TypeInner::Scalar(naga::Scalar::I32),
+            "{name}: {:?} is not a 32-bit integer",
+            m.name
+        );
+    }
+    assert_eq!(*span as usize, size, "{name}: {ty_name} size");
+}
+
 #[test]
 fn params_struct_matches_rust() {
-    let size = std::mem::size_of::<gpu::Params>() as u32;
     for (name, source) in SHADERS {
         let module = parse(name, source);
-        let (_, ty) = module
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some("Params"))
-            .unwrap_or_else(|| panic!("{name} declares no Params"));
-        let naga::TypeInner::Struct { members, span } = &ty.inner else {
-            panic!("{name}: Params is not a struct");
-        };
-        let names: Vec<&str> = members.iter().filter_map(|m| m.name.as_deref()).collect();
-        assert_eq!(names, gpu::Params::FIELDS, "{name}: Params fields");
-        for (i, m) in members.iter().enumerate() {
-            assert_eq!(m.offset, 4 * i as u32, "{name}: offset of {:?}", m.name);
-            let inner = &module.types[m.ty].inner;
-            assert_eq!(
-                *inner,
-                naga::TypeInner::Scalar(naga::Scalar::U32),
-                "{name}: {:?} is not u32",
-                m.name
-            );
+        let size = std::mem::size_of::<gpu::Params>();
+        check_struct(name, &module, "Params", &gpu::Params::FIELDS, size);
+    }
+}
+
+#[test]
+fn step_struct_matches_rust() {
+    let module = parse("morph.wgsl", gpu::morph::SOURCE);
+    let size = std::mem::size_of::<gpu::params::Step>();
+    check_struct(
+        "morph.wgsl",
+        &module,
+        "Step",
+        &gpu::params::Step::FIELDS,
+        size,
+    );
+}
+
+/// The value of a named `const` of a module, if it declares one.
+fn constant(module: &naga::Module, wanted: &str) -> Option<u32> {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(wanted))?;
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => Some(v),
+        ref e => panic!("{wanted} is not a u32 literal: {e:?}"),
+    }
+}
+
+/// Every shared constant has the Rust value in every shader that declares it, and each is
+/// declared by at least one shader.
+#[test]
+fn shader_constants_match_rust() {
+    let modules: Vec<(&str, naga::Module)> =
+        SHADERS.iter().map(|(n, s)| (*n, parse(n, s))).collect();
+    for (wanted, value) in gpu::params::CONSTANTS {
+        let mut found = 0;
+        for (name, module) in &modules {
+            if let Some(v) = constant(module, wanted) {
+                assert_eq!(v, value, "{name}: {wanted}");
+                found += 1;
+            }
         }
-        assert_eq!(*span, size, "{name}: Params size");
+        assert!(found > 0, "no shader declares {wanted}");
+    }
+    // The workgroup sizes the dispatches assume.
+    let (_, moments) = &modules[6];
+    let ep = &moments.entry_points[0];
+    assert_eq!(ep.workgroup_size, [16, 16, 1]);
+    let (_, morph) = &modules[1];
+    for ep in &morph.entry_points {
+        let side = gpu::morph::GROUP_SIDE;
+        assert_eq!(ep.workgroup_size, [side, side, 1], "morph.wgsl {}", ep.name);
     }
 }
 

@@ -18,7 +18,8 @@ impl Binarize {
         Self(Kernel::new(ctx, "binarize.wgsl", SOURCE, "binarize"))
     }
 
-    /// Binarizes `src` into `dst` with `params.threshold` and `params.polarity`.
+    /// Binarizes `src` into `dst` with each frame's threshold from `results` and
+    /// `params.polarity`.
     pub fn pass(
         &self,
         ctx: &GpuContext,
@@ -26,8 +27,9 @@ impl Binarize {
         params: &wgpu::Buffer,
         src: &wgpu::Buffer,
         dst: &wgpu::Buffer,
+        results: &wgpu::Buffer,
     ) -> Dispatch {
         self.0
-            .dispatch(ctx, &[params, src, dst], dims.word_groups())
+            .dispatch(ctx, &[params, src, dst, results], dims.word_groups())
     }
 }

@@ -6,12 +6,12 @@
 
 use super::{
     GpuError, binarize::Binarize, gain::Gain, histogram::Histogram, layout::Layout,
-    moments::Moments, morph::Morph,
+    moments::Moments, morph::Morph, otsu::Otsu,
 };
 use std::sync::OnceLock;
 
-/// Workgroup memory the shaders declare at most (morph.wgsl's tile: 3840 u32).
-const WORKGROUP_STORAGE: u32 = 3840 * 4;
+/// Workgroup memory the shaders declare at most (otsu.wgsl: 3074 words; moments.wgsl: 2352).
+const WORKGROUP_STORAGE: u32 = 3074 * 4;
 
 /// A device and queue on a chosen adapter, with the compiled pipelines of every stage.
 pub struct GpuContext {
@@ -45,7 +45,9 @@ pub struct Kernels {
     pub histogram: Histogram,
     /// Binarization.
     pub binarize: Binarize,
-    /// Tile moments.
+    /// Otsu's threshold.
+    pub otsu: Otsu,
+    /// Moments.
     pub moments: Moments,
 }
 
@@ -83,7 +85,11 @@ fn missing(adapter: &wgpu::Adapter) -> Option<String> {
     if !down.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS) {
         return Some("no compute shaders (DownlevelFlags::COMPUTE_SHADERS)".into());
     }
-    let l = adapter.limits();
+    missing_limit(&adapter.limits())
+}
+
+/// The first limit below what the shaders need, if any.
+fn missing_limit(l: &wgpu::Limits) -> Option<String> {
     let needs = [
         (
             "max_compute_invocations_per_workgroup",
@@ -108,7 +114,7 @@ fn missing(adapter: &wgpu::Adapter) -> Option<String> {
         (
             "max_storage_buffers_per_shader_stage",
             l.max_storage_buffers_per_shader_stage,
-            4,
+            6,
         ),
         (
             "max_uniform_buffers_per_shader_stage",
@@ -192,6 +198,28 @@ impl GpuContext {
         })
     }
 
+    /// A context on the caller's own device and queue, e.g. to process frames that are already
+    /// in a `wgpu::Buffer` of that device ([`super::GpuExtractor::submit_device_frames`]).
+    /// The device must have been created with limits at least those the shaders need
+    /// (wgpu's defaults suffice).
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue) -> Result<Self, GpuError> {
+        let info = device.adapter_info();
+        let limits = device.limits();
+        if let Some(what) = missing_limit(&limits) {
+            return Err(GpuError::Capability {
+                adapter: describe_adapter(&info),
+                what,
+            });
+        }
+        Ok(Self {
+            device,
+            queue,
+            info,
+            limits,
+            kernels: OnceLock::new(),
+        })
+    }
+
     /// The adapter's information.
     pub fn info(&self) -> &wgpu::AdapterInfo {
         &self.info
@@ -215,6 +243,7 @@ impl GpuContext {
             gain: Gain::new(self),
             histogram: Histogram::new(self),
             binarize: Binarize::new(self),
+            otsu: Otsu::new(self),
             moments: Moments::new(self),
         })
     }

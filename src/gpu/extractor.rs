@@ -1,19 +1,26 @@
 //! [`GpuExtractor`]: the GPU front end behind [`FeatureExtractor`].
 //!
-//! A frame runs in two submissions: up to the histogram, then (after Otsu's threshold is chosen
-//! on the CPU from the read-back histogram) from the binarization to the tile moments. Frames
-//! are processed in groups of `batch` per submission on two alternating sets of slots, so a
-//! group's upload and first half are queued before the previous group's moments are read back.
+//! A batch of up to `batch` same-size frames is one submission: upload, the closing, the gain,
+//! the histogram, Otsu's threshold, the binarization, the speckle opening and the moment
+//! reduction, all on the device, then the copy of each frame's result record (status,
+//! threshold, pixel sum, 28 moments: [`RESULT_WORDS`] words) to a mapped buffer. Batches
+//! alternate between two sets of buffers, so the next batch is uploaded and submitted before
+//! the previous one's records are read. Nothing is allocated per frame after the buffers of a
+//! frame size are made.
 
 use super::{
     FrameDims, GpuContext, GpuError,
-    frame::{FrameSlot, MOMENT_COUNT},
-    moments::combine,
-    morph::MAX_RADIUS,
+    frame::BatchSlots,
+    moments::{MOMENTS_OFFSET, read_moments},
+    morph::{MAX_RADIUS, Plans},
+    params::{
+        RESULT_STATUS, RESULT_SUM, RESULT_THRESHOLD, RESULT_WORDS, STATUS_ALL_BLACK, STATUS_OK,
+        STATUS_SINGLE_LEVEL,
+    },
 };
 use crate::vision::{
     FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, check_frame_size,
-    otsu_threshold,
+    check_size,
 };
 use image::GrayImage;
 use std::sync::{Arc, Mutex};
@@ -28,24 +35,55 @@ pub struct GpuExtractor {
     params: Params,
     batch: usize,
     dims: Option<FrameDims>,
-    slots: Vec<FrameSlot>,
+    sets: Vec<BatchSlots>,
+    next: usize,
 }
 
-/// What the first half gave for one frame: pixel sum and threshold.
-#[derive(Debug, Clone, Copy)]
-struct Half {
-    sum: u64,
-    threshold: u8,
-}
-
-/// A group whose second half is submitted and whose readback is pending.
+/// A submitted batch whose records are not read yet.
 struct Pending {
-    base: usize,
+    set: usize,
     start: usize,
-    halves: Vec<Result<Half, VisionError>>,
-    images: Vec<Option<wgpu::Buffer>>,
-    mapped: Vec<MapFlag>,
-    submission: Option<wgpu::SubmissionIndex>,
+    count: usize,
+    submission: wgpu::SubmissionIndex,
+    mapped: MapFlag,
+    images: Option<(wgpu::Buffer, MapFlag)>,
+}
+
+/// A batch of frames from the caller's device buffer, submitted and not read back: its result
+/// records stay in [`DeviceBatch::results`] for a GPU-side consumer, or come to the CPU with
+/// [`GpuExtractor::read_device_batch`].
+#[derive(Debug)]
+pub struct DeviceBatch {
+    set: usize,
+    count: usize,
+    submission: wgpu::SubmissionIndex,
+    results: wgpu::Buffer,
+}
+
+impl DeviceBatch {
+    /// The device buffer holding the batch's result records, [`RESULT_WORDS`] `u32` words per
+    /// frame (layout in `gpu::params`: status, threshold, pixel sum as two words, then the 28
+    /// moments of `p + q <= 6` in the order p = 0..6, q = 0..6-p, four words each, least
+    /// significant first). It is overwritten by the second batch submitted after this one.
+    pub fn results(&self) -> &wgpu::Buffer {
+        &self.results
+    }
+
+    /// Frames in the batch.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Whether the batch has no frames (never: a batch has at least one).
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// The submission that computes it (wait for it before reading [`Self::results`] on the
+    /// CPU side of another API).
+    pub fn submission(&self) -> &wgpu::SubmissionIndex {
+        &self.submission
+    }
 }
 
 type MapFlag = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
@@ -57,10 +95,10 @@ fn backend(e: impl std::fmt::Display) -> VisionError {
     VisionError::Backend(e.to_string())
 }
 
-fn map_read(buffer: &wgpu::Buffer) -> MapFlag {
+fn map_read(buffer: &wgpu::Buffer, size: u64) -> MapFlag {
     let flag: MapFlag = Arc::new(Mutex::new(None));
     let f = flag.clone();
-    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+    buffer.map_async(wgpu::MapMode::Read, ..size, move |r| {
         if let Ok(mut g) = f.lock() {
             *g = Some(r);
         }
@@ -98,6 +136,30 @@ fn words(view: &[u8]) -> Vec<u32> {
         .collect()
 }
 
+/// A frame's result from its record.
+fn parse_record(rec: &[u32]) -> Result<FrameResult, VisionError> {
+    let status = rec[RESULT_STATUS as usize];
+    let threshold = rec[RESULT_THRESHOLD as usize];
+    match status {
+        STATUS_OK => {}
+        STATUS_ALL_BLACK => return Err(VisionError::AllBlack),
+        STATUS_SINGLE_LEVEL => {
+            return Err(VisionError::SingleLevel {
+                level: threshold as u8,
+            });
+        }
+        s => return Err(backend(format!("unknown frame status {s}"))),
+    }
+    let sum = u64::from(rec[RESULT_SUM as usize]) | (u64::from(rec[RESULT_SUM as usize + 1]) << 32);
+    Ok(FrameResult {
+        sum,
+        threshold: threshold as u8,
+        moments: read_moments(&rec[MOMENTS_OFFSET..]),
+    })
+}
+
+const RECORD_BYTES: u64 = RESULT_WORDS as u64 * 4;
+
 impl GpuExtractor {
     /// A GPU front end on `ctx` with `batch` frames per submission (at least 1).
     pub fn new(ctx: Arc<GpuContext>, params: Params, batch: usize) -> Result<Self, GpuError> {
@@ -116,7 +178,8 @@ impl GpuExtractor {
             params,
             batch: batch.max(1),
             dims: None,
-            slots: Vec::new(),
+            sets: Vec::new(),
+            next: 0,
         })
     }
 
@@ -134,152 +197,67 @@ impl GpuExtractor {
         if self.dims == Some(dims) {
             return Ok(());
         }
-        self.slots.clear();
+        self.sets.clear();
         self.dims = None;
-        dims.check(self.ctx.limits()).map_err(backend)?;
-        self.slots = (0..2 * self.batch)
-            .map(|_| FrameSlot::new(&self.ctx, &dims, &self.params))
+        let plans = Plans::new(self.params.radius, self.params.speckle_radius, &dims);
+        let batch = u32::try_from(self.batch).map_err(backend)?;
+        dims.check(self.ctx.limits(), &plans, batch)
+            .map_err(backend)?;
+        self.sets = (0..2)
+            .map(|_| BatchSlots::new(&self.ctx, &dims, &plans, &self.params, batch))
             .collect();
         self.dims = Some(dims);
+        self.next = 0;
         Ok(())
     }
 
-    /// Uploads and submits the first half of a group into slots `base..`.
-    fn first_half(&self, frames: &[GrayImage], base: usize) -> wgpu::SubmissionIndex {
+    /// Uploads and submits one batch on the next set of buffers.
+    fn submit(&mut self, frames: &[GrayImage], start: usize, want_images: bool) -> Pending {
+        let dims = self.dims.expect("buffers are allocated");
+        let set = self.next;
+        self.next ^= 1;
+        let slots = &self.sets[set];
+        for (z, frame) in frames.iter().enumerate() {
+            slots.upload(&self.ctx.queue, z as u32, &dims, frame.as_raw());
+        }
+        let count = frames.len();
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        for (i, frame) in frames.iter().enumerate() {
-            let slot = &self.slots[base + i];
-            slot.upload(&self.ctx.queue, frame.as_raw());
-            enc.clear_buffer(&slot.hist, 0, None);
+        slots.encode(&mut enc, count as u32);
+        let images = want_images.then(|| {
+            let bytes = dims.words() * 4;
+            let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("stage images"),
+                size: 4 * bytes * count as u64,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            for (k, src) in [&slots.closed, &slots.enhanced, &slots.binary, &slots.mask]
+                .iter()
+                .enumerate()
             {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                for d in &slot.phase1 {
-                    d.record(&mut pass);
-                }
+                enc.copy_buffer_to_buffer(
+                    src,
+                    0,
+                    &staging,
+                    k as u64 * bytes * count as u64,
+                    bytes * count as u64,
+                );
             }
-            enc.copy_buffer_to_buffer(&slot.hist, 0, &slot.stage1, 0, 256 * 4);
-            enc.copy_buffer_to_buffer(
-                &slot.partials,
-                0,
-                &slot.stage1,
-                256 * 4,
-                slot.partials.size(),
-            );
-        }
-        self.ctx.queue.submit([enc.finish()])
-    }
-
-    /// Waits for the first half and chooses each frame's threshold (eq. 2.8/2.9) on the CPU.
-    fn read_first_half(
-        &self,
-        base: usize,
-        count: usize,
-        sub: wgpu::SubmissionIndex,
-    ) -> Vec<Result<Half, VisionError>> {
-        let flags: Vec<MapFlag> = (0..count)
-            .map(|i| map_read(&self.slots[base + i].stage1))
-            .collect();
-        if let Err(e) = self.wait(sub) {
-            return (0..count).map(|_| Err(e.clone())).collect();
-        }
-        (0..count)
-            .map(|i| {
-                let slot = &self.slots[base + i];
-                check_mapped(&self.ctx.device, &flags[i])?;
-                let data = {
-                    let view = slot.stage1.get_mapped_range(..).map_err(backend)?;
-                    words(&view)
-                };
-                slot.stage1.unmap();
-                let sum: u64 = data[256..].iter().map(|&s| u64::from(s)).sum();
-                if sum == 0 {
-                    return Err(VisionError::AllBlack);
-                }
-                let mut hist = [0u64; 256];
-                for (h, &c) in hist.iter_mut().zip(&data[..256]) {
-                    *h = u64::from(c);
-                }
-                let threshold = otsu_threshold(&hist)?;
-                Ok(Half { sum, threshold })
-            })
-            .collect()
-    }
-
-    /// Submits the second half of a group whose first half gave `halves`.
-    fn second_half(
-        &self,
-        base: usize,
-        start: usize,
-        halves: Vec<Result<Half, VisionError>>,
-        want_images: bool,
-    ) -> Pending {
-        let dims = self.dims.expect("slots are allocated");
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        let mut images = Vec::with_capacity(halves.len());
-        let mut any = false;
-        for (i, half) in halves.iter().enumerate() {
-            let slot = &self.slots[base + i];
-            let Ok(half) = half else {
-                images.push(None);
-                continue;
-            };
-            any = true;
-            let p = dims.params(
-                self.params.speckle_radius,
-                half.threshold,
-                self.params.polarity,
-            );
-            self.ctx
-                .queue
-                .write_buffer(&slot.params_open, 0, bytemuck::bytes_of(&p));
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                for d in &slot.phase2 {
-                    d.record(&mut pass);
-                }
-            }
-            enc.copy_buffer_to_buffer(&slot.tiles, 0, &slot.stage2, 0, slot.stage2.size());
-            images.push(want_images.then(|| {
-                let bytes = dims.words() * 4;
-                let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("stage images"),
-                    size: 4 * bytes,
-                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                let mask = if slot.final_mask_is_binary {
-                    &slot.binary
-                } else {
-                    &slot.mask
-                };
-                for (k, src) in [&slot.closed, &slot.enhanced, &slot.binary, mask]
-                    .iter()
-                    .enumerate()
-                {
-                    enc.copy_buffer_to_buffer(src, 0, &staging, k as u64 * bytes, bytes);
-                }
-                staging
-            }));
-        }
-        let submission = any.then(|| self.ctx.queue.submit([enc.finish()]));
-        let mut mapped = Vec::new();
-        if submission.is_some() {
-            for (i, half) in halves.iter().enumerate() {
-                if half.is_ok() {
-                    mapped.push(map_read(&self.slots[base + i].stage2));
-                    if let Some(b) = &images[i] {
-                        mapped.push(map_read(b));
-                    }
-                }
-            }
-        }
+            staging
+        });
+        let submission = self.ctx.queue.submit([enc.finish()]);
+        let mapped = map_read(&slots.readback, RECORD_BYTES * count as u64);
+        let images = images.map(|b| {
+            let f = map_read(&b, b.size());
+            (b, f)
+        });
         Pending {
-            base,
+            set,
             start,
-            halves,
-            images,
-            mapped,
+            count,
             submission,
+            mapped,
+            images,
         }
     }
 
@@ -294,48 +272,48 @@ impl GpuExtractor {
             .map_err(backend)
     }
 
-    /// Waits for a group's moments (and images) and stores its outcomes.
-    fn finish(&self, p: Pending, out: &mut [Option<Output>]) {
-        let dims = self.dims.expect("slots are allocated");
-        let waited = match p.submission {
-            Some(sub) => self.wait(sub),
-            None => Ok(()),
+    /// The records of a batch's first `count` frames, once its submission is done.
+    fn read_records(
+        &self,
+        set: usize,
+        count: usize,
+        sub: wgpu::SubmissionIndex,
+        flag: &MapFlag,
+    ) -> Result<Vec<u32>, VisionError> {
+        self.wait(sub)?;
+        check_mapped(&self.ctx.device, flag)?;
+        let readback = &self.sets[set].readback;
+        let data = {
+            let view = readback
+                .get_mapped_range(..RECORD_BYTES * count as u64)
+                .map_err(backend)?;
+            words(&view)
         };
-        let mut flags = p.mapped.iter();
-        for (i, half) in p.halves.into_iter().enumerate() {
-            let slot = &self.slots[p.base + i];
-            let result = half.and_then(|half| {
-                waited.clone()?;
-                let tile_flag = flags.next().ok_or_else(|| backend("missing readback"))?;
-                let image_flag = if p.images[i].is_some() {
-                    flags.next()
-                } else {
-                    None
+        readback.unmap();
+        Ok(data)
+    }
+
+    /// Waits for a batch and stores its outcomes.
+    fn finish(&self, p: Pending, out: &mut [Option<Output>]) {
+        let dims = self.dims.expect("buffers are allocated");
+        let records = self.read_records(p.set, p.count, p.submission, &p.mapped);
+        let images = p.images.map(|(buffer, flag)| {
+            check_mapped(&self.ctx.device, &flag)?;
+            let data = buffer.get_mapped_range(..).map_err(backend)?.to_vec();
+            buffer.unmap();
+            Ok::<_, VisionError>(data)
+        });
+        for z in 0..p.count {
+            let result = records.clone().and_then(|rec| {
+                let r = parse_record(&rec[z * RESULT_WORDS as usize..][..RESULT_WORDS as usize])?;
+                let stages = match &images {
+                    Some(Ok(data)) => Some(self.stage_images(data, &dims, z, p.count, &r)?),
+                    Some(Err(e)) => return Err(e.clone()),
+                    None => None,
                 };
-                check_mapped(&self.ctx.device, tile_flag)?;
-                let tiles = {
-                    let view = slot.stage2.get_mapped_range(..).map_err(backend)?;
-                    words(&view)
-                };
-                slot.stage2.unmap();
-                debug_assert_eq!(tiles.len() % MOMENT_COUNT, 0);
-                let result = FrameResult {
-                    sum: half.sum,
-                    threshold: half.threshold,
-                    moments: combine(&tiles, &dims),
-                };
-                let stages = match (&p.images[i], image_flag) {
-                    (Some(buffer), Some(flag)) => {
-                        check_mapped(&self.ctx.device, flag)?;
-                        let data = buffer.get_mapped_range(..).map_err(backend)?.to_vec();
-                        buffer.unmap();
-                        Some(self.stage_images(&data, &dims, half)?)
-                    }
-                    _ => None,
-                };
-                Ok((result, stages))
+                Ok((r, stages))
             });
-            out[p.start + i] = Some(result);
+            out[p.start + z] = Some(result);
         }
     }
 
@@ -343,13 +321,15 @@ impl GpuExtractor {
         &self,
         data: &[u8],
         dims: &FrameDims,
-        half: Half,
+        z: usize,
+        count: usize,
+        r: &FrameResult,
     ) -> Result<Stages, VisionError> {
         let bytes = (dims.words() * 4) as usize;
         let row = 4 * dims.stride as usize;
         let (w, h) = (dims.width as usize, dims.height as usize);
         let image = |k: usize| {
-            let src = &data[k * bytes..][..bytes];
+            let src = &data[(k * count + z) * bytes..][..bytes];
             let mut px = Vec::with_capacity(w * h);
             for y in 0..h {
                 px.extend_from_slice(&src[y * row..][..w]);
@@ -361,17 +341,16 @@ impl GpuExtractor {
             enhanced: image(1)?,
             binary: image(2)?,
             mask: image(3)?,
-            gain: GainTable::from_sum(half.sum, (w * h) as u64)?,
-            threshold: half.threshold,
+            gain: GainTable::from_sum(r.sum, (w * h) as u64)?,
+            threshold: r.threshold,
         })
     }
 
-    /// Runs frames through both halves, a group of `batch` same-size frames per submission.
+    /// Runs frames in batches of `batch` same-size frames, one submission each.
     fn run(&mut self, frames: &[GrayImage], want_images: bool) -> Vec<Output> {
         let n = frames.len();
         let mut out: Vec<Option<Output>> = (0..n).map(|_| None).collect();
         let mut pending: Option<Pending> = None;
-        let mut set = 0;
         let mut i = 0;
         while i < n {
             let (w, h) = frames[i].dimensions();
@@ -398,15 +377,12 @@ impl GpuExtractor {
                     continue;
                 }
             }
-            let base = set * self.batch;
-            let sub = self.first_half(&frames[i..j], base);
-            // The previous group's readback waits only now, behind this group's upload.
+            let next = self.submit(&frames[i..j], i, want_images);
+            // The previous batch is read only now, behind this batch's upload and submission.
             if let Some(p) = pending.take() {
                 self.finish(p, &mut out);
             }
-            let halves = self.read_first_half(base, j - i, sub);
-            pending = Some(self.second_half(base, i, halves, want_images));
-            set ^= 1;
+            pending = Some(next);
             i = j;
         }
         if let Some(p) = pending.take() {
@@ -416,9 +392,7 @@ impl GpuExtractor {
             .map(|o| o.unwrap_or_else(|| Err(backend("frame not processed"))))
             .collect()
     }
-}
 
-impl GpuExtractor {
     /// Processes one frame and returns both its result and every intermediate image.
     pub fn result_and_stages(
         &mut self,
@@ -430,21 +404,85 @@ impl GpuExtractor {
             .unwrap_or_else(|| Err(backend("no result")))?;
         Ok((result, stages.ok_or_else(|| backend("no stage images"))?))
     }
+
+    /// Submits `count` frames of `width` x `height` that are already on this extractor's
+    /// device, in `frames` (usage `COPY_SRC`): frame `z` starts at byte
+    /// `z * ceil(width * height / 4) * 4`, its pixels one byte each, rows back to back. The
+    /// pixels are copied on the device only; `count` is 1 to [`Self::batch`].
+    pub fn submit_device_frames(
+        &mut self,
+        frames: &wgpu::Buffer,
+        width: u32,
+        height: u32,
+        count: usize,
+    ) -> Result<DeviceBatch, VisionError> {
+        check_size(width, height)?;
+        if count == 0 || count > self.batch {
+            return Err(backend(format!(
+                "a device batch has 1 to {} frames, not {count}",
+                self.batch
+            )));
+        }
+        let dims = FrameDims::new(width, height);
+        let need = dims.raw_bytes() * count as u64;
+        if frames.size() < need {
+            return Err(backend(format!(
+                "the frame buffer has {} bytes, {count} frames of {width}x{height} need {need}",
+                frames.size()
+            )));
+        }
+        if !frames.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+            return Err(backend("the frame buffer lacks BufferUsages::COPY_SRC"));
+        }
+        self.allocate(dims)?;
+        let set = self.next;
+        self.next ^= 1;
+        let slots = &self.sets[set];
+        let (target, _) = slots.upload_target(&dims);
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(frames, 0, target, 0, need);
+        slots.encode(&mut enc, count as u32);
+        let submission = self.ctx.queue.submit([enc.finish()]);
+        Ok(DeviceBatch {
+            set,
+            count,
+            submission,
+            results: slots.results.clone(),
+        })
+    }
+
+    /// Reads a device batch's results back to the CPU (the result records only).
+    pub fn read_device_batch(
+        &mut self,
+        batch: DeviceBatch,
+    ) -> Vec<Result<FrameResult, VisionError>> {
+        let readback = &self.sets[batch.set].readback;
+        let flag = map_read(readback, RECORD_BYTES * batch.count as u64);
+        match self.read_records(batch.set, batch.count, batch.submission, &flag) {
+            Ok(rec) => rec
+                .chunks_exact(RESULT_WORDS as usize)
+                .map(parse_record)
+                .collect(),
+            Err(e) => vec![Err(e); batch.count],
+        }
+    }
 }
 
 impl GpuExtractor {
-    /// Median wall time of each dispatch of one frame, each submitted alone and waited for,
-    /// plus the upload and the two readbacks: per-stage costs, each with one submission's
-    /// overhead (the whole pipeline runs as two submissions, so its time is not their sum).
+    /// Median wall time of each stage of one frame (the dispatches of one stage submitted
+    /// together and waited for), plus the upload and the readback of the result record: each
+    /// includes one submission's overhead, so the whole frame (one submission) costs less than
+    /// their sum.
     pub fn stage_times(
         &mut self,
         frame: &GrayImage,
         reps: usize,
     ) -> Result<Vec<(&'static str, std::time::Duration)>, VisionError> {
-        // One full run leaves slot 0 with this frame's threshold and valid intermediate images.
+        // One full run allocates the buffers and leaves valid intermediate images in set 0.
         self.extract(frame)?;
+        let dims = self.dims.expect("buffers are allocated");
         let ctx = self.ctx.clone();
-        let slot = &self.slots[0];
+        let slots = &self.sets[0];
         let wait_all = || {
             ctx.device
                 .poll(wgpu::PollType::wait_indefinitely())
@@ -465,40 +503,48 @@ impl GpuExtractor {
         out.push((
             "upload",
             median(&mut || {
-                slot.upload(&ctx.queue, frame.as_raw());
+                slots.upload(&ctx.queue, 0, &dims, frame.as_raw());
                 ctx.queue.submit([]);
                 wait_all()
             })?,
         ));
-        for d in slot.phase1.iter().chain(&slot.phase2) {
-            out.push((
-                d.label,
-                median(&mut || {
-                    let mut enc = ctx.device.create_command_encoder(&Default::default());
-                    d.record(&mut enc.begin_compute_pass(&Default::default()));
-                    ctx.queue.submit([enc.finish()]);
-                    wait_all()
-                })?,
-            ));
-        }
-        for (label, src, dst) in [
-            ("readback: histogram", &slot.hist, &slot.stage1),
-            ("readback: moments", &slot.tiles, &slot.stage2),
-        ] {
+        let mut k = 0;
+        while k < slots.dispatches.len() {
+            let label = slots.dispatches[k].label;
+            let mut e = k;
+            while e < slots.dispatches.len() && slots.dispatches[e].label == label {
+                e += 1;
+            }
+            let group = &slots.dispatches[k..e];
             out.push((
                 label,
                 median(&mut || {
                     let mut enc = ctx.device.create_command_encoder(&Default::default());
-                    enc.copy_buffer_to_buffer(src, 0, dst, 0, src.size().min(dst.size()));
+                    {
+                        let mut pass = enc.begin_compute_pass(&Default::default());
+                        for d in group {
+                            d.record(&mut pass, 1);
+                        }
+                    }
                     ctx.queue.submit([enc.finish()]);
-                    let flag = map_read(dst);
-                    wait_all()?;
-                    check_mapped(&self.ctx.device, &flag)?;
-                    dst.unmap();
-                    Ok(())
+                    wait_all()
                 })?,
             ));
+            k = e;
         }
+        out.push((
+            "readback",
+            median(&mut || {
+                let mut enc = ctx.device.create_command_encoder(&Default::default());
+                enc.copy_buffer_to_buffer(&slots.results, 0, &slots.readback, 0, RECORD_BYTES);
+                ctx.queue.submit([enc.finish()]);
+                let flag = map_read(&slots.readback, RECORD_BYTES);
+                wait_all()?;
+                check_mapped(&ctx.device, &flag)?;
+                slots.readback.unmap();
+                Ok(())
+            })?,
+        ));
         Ok(out)
     }
 }

@@ -1,18 +1,16 @@
-//! Per-frame-size geometry (strided layout, workgroup counts) and the buffers of one frame slot.
+//! Per-frame-size geometry (strided layout, workgroup counts) and the buffers and recorded
+//! dispatches of one batch of frames.
 //!
 //! Images on the device are rows padded to whole `u32` words (4 pixels each), so a thread writes
-//! one word of one row; sizes and workgroup counts are computed here only, never 0.
+//! one word of one row; frame `z` of a batch is the `z`-th image of each buffer and workgroup
+//! row `z` of each dispatch. Sizes and workgroup counts are computed here only, never 0.
 
-use super::{GpuContext, GpuError, Params};
+use super::{
+    GpuContext, GpuError, Params,
+    morph::{Buf, Plans},
+    params::{RESULT_WORDS, TABLE_LEN, WORDS_PER_GROUP},
+};
 use crate::vision::Polarity;
-
-/// Words handled by one workgroup of the sum and histogram passes (keep in sync with
-/// `WORDS_PER_GROUP` in `gain.wgsl` and `histogram.wgsl`).
-pub const WORDS_PER_GROUP: u32 = 1024;
-/// Side of a moment tile in pixels (keep in sync with `TILE` in `moments.wgsl`).
-pub const MOMENT_TILE: u32 = 16;
-/// Moments per tile: every `m_pq` with `p + q <= 6`.
-pub const MOMENT_COUNT: usize = 28;
 
 /// Geometry of a frame size on the device.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,7 +21,7 @@ pub struct FrameDims {
     pub height: u32,
     /// Words per padded row.
     pub stride: u32,
-    /// Workgroups of the sum and histogram passes.
+    /// Workgroups per frame of the sum and histogram passes.
     pub groups: u32,
     /// Moment tiles per row.
     pub tiles_x: u32,
@@ -36,6 +34,7 @@ impl FrameDims {
     pub fn new(width: u32, height: u32) -> Self {
         let stride = width.div_ceil(4);
         let words = u64::from(stride) * u64::from(height);
+        let tile = super::params::MOMENT_TILE;
         Self {
             width,
             height,
@@ -43,8 +42,8 @@ impl FrameDims {
             groups: words
                 .div_ceil(u64::from(WORDS_PER_GROUP))
                 .min(u64::from(u32::MAX)) as u32,
-            tiles_x: width.div_ceil(MOMENT_TILE),
-            tiles_y: height.div_ceil(MOMENT_TILE),
+            tiles_x: width.div_ceil(tile),
+            tiles_y: height.div_ceil(tile),
         }
     }
 
@@ -53,45 +52,58 @@ impl FrameDims {
         u64::from(self.stride) * u64::from(self.height)
     }
 
-    /// Bytes of the raw upload (whole words).
+    /// Bytes of one raw frame (rows back to back), in whole words.
     pub fn raw_bytes(&self) -> u64 {
         (u64::from(self.width) * u64::from(self.height)).div_ceil(4) * 4
     }
 
-    /// Bytes of the per-tile moment sums.
-    pub fn tile_bytes(&self) -> u64 {
-        u64::from(self.tiles_x) * u64::from(self.tiles_y) * MOMENT_COUNT as u64 * 4
-    }
-
-    /// Checks the frame against the device's limits, so no dispatch or binding can fail later.
-    pub fn check(&self, limits: &wgpu::Limits) -> Result<(), GpuError> {
+    /// Checks `batch` frames against the device's limits, so no dispatch or binding can fail
+    /// later.
+    pub fn check(&self, limits: &wgpu::Limits, plans: &Plans, batch: u32) -> Result<(), GpuError> {
         let fail = |reason: String| GpuError::FrameTooLarge {
             width: self.width,
             height: self.height,
             reason,
         };
-        // The shaders index pixels with u32 and the gain needs N < 2^32 (gain.wgsl).
+        // The shaders index words with u32 and the gain needs N < 2^32 (gain.wgsl).
         let pixels = u64::from(self.width) * u64::from(self.height);
-        if self.words() * 4 > u64::from(u32::MAX) || pixels > u64::from(u32::MAX) {
-            return Err(fail("more than 2^32 bytes".into()));
+        let b = u64::from(batch);
+        let largest = [
+            self.words() * 4,
+            self.raw_bytes(),
+            plans.pad.map(|g| u64::from(g.frame()) * 4).unwrap_or(0),
+            plans.level_words(self) * 4,
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(0)
+            * b;
+        if largest > u64::from(u32::MAX) || pixels > u64::from(u32::MAX) {
+            return Err(fail(format!(
+                "a batch of {batch} needs a buffer of {largest} bytes, more than 2^32"
+            )));
         }
         let binding = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        let largest = (self.words() * 4)
-            .max(self.tile_bytes())
-            .max(self.raw_bytes());
         if largest > binding {
             return Err(fail(format!(
-                "a buffer of {largest} bytes exceeds the storage binding limit {binding}"
+                "a batch of {batch} needs a buffer of {largest} bytes, above the storage binding \
+                 limit {binding}"
             )));
         }
         let dim = limits.max_compute_workgroups_per_dimension;
+        let pad_side = plans
+            .pad
+            .map(|g| (g.width / 4).max(g.height).div_ceil(16))
+            .unwrap_or(0);
         let most = self
             .groups
             .max(self.stride.div_ceil(16))
             .max(self.height.div_ceil(16))
-            .max(self.tiles_x.div_ceil(16));
+            .max(self.tiles_x.div_ceil(16))
+            .max(pad_side)
+            .max(batch);
         if most > dim {
             return Err(fail(format!(
                 "{most} workgroups in one dimension exceed the limit {dim}"
@@ -100,20 +112,20 @@ impl FrameDims {
         Ok(())
     }
 
-    /// The shader parameters for a pass with disk `radius`, threshold and polarity.
-    pub fn params(&self, radius: u32, threshold: u8, polarity: Polarity) -> Params {
+    /// The shader parameters of this frame size.
+    pub fn params(&self, polarity: Polarity) -> Params {
         Params {
             width: self.width,
             height: self.height,
             stride: self.stride,
-            radius,
-            threshold: u32::from(threshold),
+            frame_words: self.stride * self.height,
             polarity: match polarity {
                 Polarity::Dark => 0,
                 Polarity::Light => 1,
             },
             groups: self.groups,
             tiles_x: self.tiles_x,
+            tiles_y: self.tiles_y,
         }
     }
 
@@ -123,7 +135,7 @@ impl FrameDims {
     }
 }
 
-/// One recorded dispatch: pipeline, its bind group and workgroup counts.
+/// One recorded dispatch: pipeline, its bind group and workgroup counts per frame.
 #[derive(Debug, Clone)]
 pub struct Dispatch {
     /// What it computes, for per-stage timings.
@@ -132,12 +144,12 @@ pub struct Dispatch {
     pub pipeline: wgpu::ComputePipeline,
     /// Its bind group 0.
     pub bind_group: wgpu::BindGroup,
-    /// Workgroups in x and y.
+    /// Workgroups in x and y (z: one per frame).
     pub groups: (u32, u32),
 }
 
 /// A compute pipeline of one entry point whose buffers are bound at `0, 1, 2, ...` in order:
-/// the shape of the layout, histogram, binarization and moment passes.
+/// the shape of the layout, histogram, Otsu, binarization and moment passes.
 #[derive(Debug)]
 pub struct Kernel {
     label: &'static str,
@@ -154,7 +166,7 @@ impl Kernel {
         }
     }
 
-    /// The dispatch of `groups` workgroups with `buffers` bound at `0, 1, 2, ...`.
+    /// The dispatch of `groups` workgroups per frame with `buffers` bound at `0, 1, 2, ...`.
     pub fn dispatch(
         &self,
         ctx: &GpuContext,
@@ -177,23 +189,24 @@ impl Dispatch {
         Self { label, ..self }
     }
 
-    /// Records the dispatch into a compute pass.
-    pub fn record(&self, pass: &mut wgpu::ComputePass<'_>) {
+    /// Records the dispatch for `frames` frames into a compute pass.
+    pub fn record(&self, pass: &mut wgpu::ComputePass<'_>, frames: u32) {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.dispatch_workgroups(self.groups.0, self.groups.1, 1);
+        pass.dispatch_workgroups(self.groups.0, self.groups.1, frames);
     }
 }
 
-/// The device buffers of one frame in flight, created once per frame size and reused.
+/// The device buffers of a batch of up to `batch` frames of one size, created once and reused,
+/// and the dispatches of the whole front end on them.
 #[derive(Debug)]
-pub struct FrameSlot {
+pub struct BatchSlots {
+    /// Frames the buffers hold.
+    pub batch: u32,
     /// Linear upload when rows are not whole words (else frames go straight into `input`).
     pub raw: Option<wgpu::Buffer>,
     /// `I`, strided.
     pub input: wgpu::Buffer,
-    /// Between the two halves of the closing and of the opening.
-    pub tmp: wgpu::Buffer,
     /// `C = closing(I)`.
     pub closed: wgpu::Buffer,
     /// `E`, the enhanced frame.
@@ -202,35 +215,30 @@ pub struct FrameSlot {
     pub binary: wgpu::Buffer,
     /// The mask after the speckle opening.
     pub mask: wgpu::Buffer,
-    /// Partial pixel sums, one per workgroup.
-    pub partials: wgpu::Buffer,
-    /// The 511-entry gain table.
-    pub table: wgpu::Buffer,
-    /// The 256-bin histogram of `E`.
+    /// The 256-bin histograms of `E`.
     pub hist: wgpu::Buffer,
-    /// Per-tile moment sums.
-    pub tiles: wgpu::Buffer,
-    /// Parameters of the closing and the gain (radius `r`).
-    pub params_close: wgpu::Buffer,
-    /// Parameters of the binarization and the opening (radius `rs`, the frame's threshold).
-    pub params_open: wgpu::Buffer,
-    /// Readback of the histogram then the partial sums.
-    pub stage1: wgpu::Buffer,
-    /// Readback of the tile moments.
-    pub stage2: wgpu::Buffer,
-    /// Dispatches up to the histogram.
-    pub phase1: Vec<Dispatch>,
-    /// Dispatches from the binarization to the moments.
-    pub phase2: Vec<Dispatch>,
-    /// The buffer the moments read (the mask, or the Otsu mask when `rs = 0`).
-    pub final_mask_is_binary: bool,
+    /// Each frame's result record: status, threshold, pixel sum, moments.
+    pub results: wgpu::Buffer,
+    /// Readback of the result records.
+    pub readback: wgpu::Buffer,
+    /// Every dispatch of the front end, in order.
+    pub dispatches: Vec<Dispatch>,
+    /// The buffers alive only for the dispatches' bindings (pads, tables, uniforms).
+    _keep: Vec<wgpu::Buffer>,
 }
 
-impl FrameSlot {
-    /// Creates the buffers and records the dispatches for one frame size.
-    pub fn new(ctx: &GpuContext, dims: &FrameDims, vp: &crate::vision::Params) -> Self {
+impl BatchSlots {
+    /// Creates the buffers and records the dispatches for `batch` frames of `dims`.
+    pub fn new(
+        ctx: &GpuContext,
+        dims: &FrameDims,
+        plans: &Plans,
+        vp: &crate::vision::Params,
+        batch: u32,
+    ) -> Self {
         use wgpu::BufferUsages as U;
         let device = &ctx.device;
+        let b = u64::from(batch);
         let buf = |label: &str, size: u64, usage: wgpu::BufferUsages| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -239,133 +247,144 @@ impl FrameSlot {
                 mapped_at_creation: false,
             })
         };
-        let image = dims.words() * 4;
+        let image = dims.words() * 4 * b;
         let img = U::STORAGE | U::COPY_SRC | U::COPY_DST;
         let raw = (!dims.width.is_multiple_of(4))
-            .then(|| buf("raw", dims.raw_bytes(), U::STORAGE | U::COPY_DST));
+            .then(|| buf("raw", dims.raw_bytes() * b, U::STORAGE | U::COPY_DST));
         let input = buf("input", image, img);
-        let tmp = buf("tmp", image, img);
         let closed = buf("closed", image, img);
         let enhanced = buf("enhanced", image, img);
         let binary = buf("binary", image, img);
         let mask = buf("mask", image, img);
-        let partials = buf(
-            "partials",
-            u64::from(dims.groups) * 4,
-            U::STORAGE | U::COPY_SRC,
-        );
-        let table = buf("table", 511 * 4, U::STORAGE | U::COPY_SRC);
-        let hist = buf("hist", 256 * 4, U::STORAGE | U::COPY_SRC | U::COPY_DST);
-        let tiles = buf("tiles", dims.tile_bytes(), U::STORAGE | U::COPY_SRC);
-        let uniform = U::UNIFORM | U::COPY_DST;
-        let params_close = buf(
-            "params_close",
+        let tmp = buf("tmp", image, U::STORAGE);
+        let pad_bytes = plans.pad.map(|g| u64::from(g.frame()) * 4).unwrap_or(0) * b;
+        let pads = [0, 1, 2].map(|_| buf("pad", pad_bytes, U::STORAGE));
+        let levels = buf("levels", plans.level_words(dims) * 4 * b, U::STORAGE);
+        let partials = buf("partials", u64::from(dims.groups) * 4 * b, U::STORAGE);
+        let table = buf("table", u64::from(TABLE_LEN) * 4 * b, U::STORAGE);
+        let hist = buf("hist", 256 * 4 * b, U::STORAGE | U::COPY_DST);
+        let record = u64::from(RESULT_WORDS) * 4;
+        let results = buf("results", record * b, U::STORAGE | U::COPY_SRC | U::COPY_DST);
+        let readback = buf("readback", record * b, U::MAP_READ | U::COPY_DST);
+        let params = buf(
+            "params",
             std::mem::size_of::<Params>() as u64,
-            uniform,
+            U::UNIFORM | U::COPY_DST,
         );
-        let params_open = buf("params_open", std::mem::size_of::<Params>() as u64, uniform);
-        let stage1 = buf(
-            "stage1",
-            (256 + u64::from(dims.groups)) * 4,
-            U::MAP_READ | U::COPY_DST,
+        ctx.queue.write_buffer(
+            &params,
+            0,
+            bytemuck::bytes_of(&dims.params(vp.polarity)),
         );
-        let stage2 = buf("stage2", dims.tile_bytes(), U::MAP_READ | U::COPY_DST);
-        let pc = dims.params(vp.radius, 0, vp.polarity);
-        ctx.queue
-            .write_buffer(&params_close, 0, bytemuck::bytes_of(&pc));
-        let po = dims.params(vp.speckle_radius, 0, vp.polarity);
-        ctx.queue
-            .write_buffer(&params_open, 0, bytemuck::bytes_of(&po));
+        let half = |p: &super::morph::Program| {
+            let b = buf("half widths", 4 * p.half_widths.len() as u64, U::STORAGE | U::COPY_DST);
+            ctx.queue
+                .write_buffer(&b, 0, bytemuck::cast_slice(&p.half_widths));
+            b
+        };
+        let half_close = half(&plans.closing);
+        let half_open = half(&plans.opening);
 
         let k = ctx.kernels();
-        let mut phase1 = Vec::new();
+        let mut d = Vec::new();
         if let Some(raw) = &raw {
-            phase1.push(
-                k.layout
-                    .unpack(ctx, dims, &params_close, raw, &input)
-                    .named("unpack"),
-            );
+            d.push(k.layout.unpack(ctx, dims, &params, raw, &input).named("unpack"));
         }
-        phase1.push(
-            k.morph
-                .pass(ctx, dims, vp.radius, true, &params_close, &input, &tmp)
-                .named("closing: dilate"),
-        );
-        phase1.push(
-            k.morph
-                .pass(ctx, dims, vp.radius, false, &params_close, &tmp, &closed)
-                .named("closing: erode"),
-        );
-        phase1.extend(k.gain.passes(
-            ctx,
-            dims,
-            &params_close,
-            &input,
-            &closed,
-            &partials,
-            &table,
-            &enhanced,
+        {
+            let r = |buf: Buf| match buf {
+                Buf::Input => &input,
+                Buf::Output => &closed,
+                Buf::Tmp => &tmp,
+                Buf::Pad(i) => &pads[usize::from(i)],
+                Buf::Levels => &levels,
+                Buf::Half => &half_close,
+            };
+            d.extend(k.morph.dispatches(ctx, &plans.closing, "closing", &r));
+        }
+        d.extend(k.gain.passes(
+            ctx, dims, &params, &input, &closed, &partials, &table, &enhanced, &results,
         ));
-        phase1.push(k.histogram.pass(ctx, dims, &params_close, &enhanced, &hist));
-
-        let mut phase2 = vec![k.binarize.pass(ctx, dims, &params_open, &enhanced, &binary)];
-        let final_mask_is_binary = vp.speckle_radius == 0;
-        let moments_src = if final_mask_is_binary {
-            &binary
-        } else {
-            // Speckle opening (REFERENCE.md 2.6): erosion then dilation with disk(rs).
-            let rs = vp.speckle_radius;
-            phase2.push(
-                k.morph
-                    .pass(ctx, dims, rs, false, &params_open, &binary, &tmp)
-                    .named("speckle: erode"),
-            );
-            phase2.push(
-                k.morph
-                    .pass(ctx, dims, rs, true, &params_open, &tmp, &mask)
-                    .named("speckle: dilate"),
-            );
-            &mask
-        };
-        phase2.push(k.moments.pass(ctx, dims, &params_open, moments_src, &tiles));
+        d.push(k.histogram.pass(ctx, dims, &params, &enhanced, &hist));
+        d.push(k.otsu.pass(ctx, &hist, &results));
+        d.push(
+            k.binarize
+                .pass(ctx, dims, &params, &enhanced, &binary, &results),
+        );
+        {
+            let r = |buf: Buf| match buf {
+                Buf::Input => &binary,
+                Buf::Output => &mask,
+                Buf::Tmp => &tmp,
+                Buf::Pad(i) => &pads[usize::from(i)],
+                Buf::Levels => &levels,
+                Buf::Half => &half_open,
+            };
+            d.extend(k.morph.dispatches(ctx, &plans.opening, "speckle opening", &r));
+        }
+        d.push(k.moments.pass(ctx, dims, &params, &mask, &results));
+        let [p0, p1, p2] = pads;
         Self {
+            batch,
             raw,
             input,
-            tmp,
             closed,
             enhanced,
             binary,
             mask,
-            partials,
-            table,
             hist,
-            tiles,
-            params_close,
-            params_open,
-            stage1,
-            stage2,
-            phase1,
-            phase2,
-            final_mask_is_binary,
+            results,
+            readback,
+            dispatches: d,
+            _keep: vec![
+                tmp, p0, p1, p2, levels, partials, table, params, half_close, half_open,
+            ],
         }
     }
 
-    /// Queues the upload of a frame of this slot's size.
-    pub fn upload(&self, queue: &wgpu::Queue, data: &[u8]) {
+    /// Queues the upload of frame `z` of the batch (a frame of this size, rows back to back).
+    pub fn upload(&self, queue: &wgpu::Queue, z: u32, dims: &FrameDims, data: &[u8]) {
+        let (target, start) = match &self.raw {
+            None => (&self.input, dims.words() * 4 * u64::from(z)),
+            Some(raw) => (raw, dims.raw_bytes() * u64::from(z)),
+        };
+        // Uploads are whole words: the last partial word goes separately, zero-padded.
+        let whole = data.len() / 4 * 4;
+        if whole > 0 {
+            queue.write_buffer(target, start, &data[..whole]);
+        }
+        if whole < data.len() {
+            let mut tail = [0u8; 4];
+            tail[..data.len() - whole].copy_from_slice(&data[whole..]);
+            queue.write_buffer(target, start + whole as u64, &tail);
+        }
+    }
+
+    /// The buffer frames are uploaded to and the bytes of one frame in it.
+    pub fn upload_target(&self, dims: &FrameDims) -> (&wgpu::Buffer, u64) {
         match &self.raw {
-            None => queue.write_buffer(&self.input, 0, data),
-            Some(raw) => {
-                // Uploads are whole words: the last partial word goes separately, zero-padded.
-                let whole = data.len() / 4 * 4;
-                if whole > 0 {
-                    queue.write_buffer(raw, 0, &data[..whole]);
-                }
-                if whole < data.len() {
-                    let mut tail = [0u8; 4];
-                    tail[..data.len() - whole].copy_from_slice(&data[whole..]);
-                    queue.write_buffer(raw, whole as u64, &tail);
-                }
+            None => (&self.input, dims.words() * 4),
+            Some(raw) => (raw, dims.raw_bytes()),
+        }
+    }
+
+    /// Records the whole front end for the first `frames` frames: clears, every dispatch in one
+    /// compute pass, and the copy of the result records to the readback buffer.
+    pub fn encode(&self, enc: &mut wgpu::CommandEncoder, frames: u32) {
+        let record = u64::from(RESULT_WORDS) * 4;
+        enc.clear_buffer(&self.hist, 0, Some(256 * 4 * u64::from(frames)));
+        enc.clear_buffer(&self.results, 0, Some(record * u64::from(frames)));
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            for d in &self.dispatches {
+                d.record(&mut pass, frames);
             }
         }
+        enc.copy_buffer_to_buffer(
+            &self.results,
+            0,
+            &self.readback,
+            0,
+            record * u64::from(frames),
+        );
     }
 }

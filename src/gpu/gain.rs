@@ -1,6 +1,6 @@
 //! Dispatches `shaders/gain.wgsl`: pixel sum, gain table and gain of eq. 2.7.
 
-use super::{FrameDims, GpuContext, GpuError, frame::Dispatch};
+use super::{FrameDims, GpuContext, GpuError, frame::Dispatch, params::RESULT_WORDS};
 use crate::vision::Polarity;
 
 /// WGSL source (with `shaders/params.wgsl` prepended).
@@ -25,8 +25,8 @@ impl Gain {
         }
     }
 
-    /// The three dispatches: `partials` from `input`, `table` from `partials`, `dst` from
-    /// `input`, `closed` and `table`.
+    /// The three dispatches: `partials` from `input`, `table` (and each frame's pixel sum in
+    /// `results`) from `partials`, `dst` from `input`, `closed` and `table`.
     #[allow(clippy::too_many_arguments)]
     pub fn passes(
         &self,
@@ -38,6 +38,7 @@ impl Gain {
         partials: &wgpu::Buffer,
         table: &wgpu::Buffer,
         dst: &wgpu::Buffer,
+        results: &wgpu::Buffer,
     ) -> [Dispatch; 3] {
         [
             Dispatch {
@@ -49,7 +50,10 @@ impl Gain {
             Dispatch {
                 label: "gain: table",
                 pipeline: self.table.clone(),
-                bind_group: ctx.bind(&self.table, &[(0, params), (3, partials), (4, table)]),
+                bind_group: ctx.bind(
+                    &self.table,
+                    &[(0, params), (3, partials), (4, table), (6, results)],
+                ),
                 groups: (1, 1),
             },
             Dispatch {
@@ -75,7 +79,7 @@ impl Gain {
         height: u32,
     ) -> Result<Vec<u32>, GpuError> {
         use wgpu::BufferUsages as U;
-        let mut params = FrameDims::new(width, height).params(0, 0, Polarity::Dark);
+        let mut params = FrameDims::new(width, height).params(Polarity::Dark);
         params.groups = partials.len() as u32;
         let make = |size: u64, usage: wgpu::BufferUsages| {
             ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -91,12 +95,16 @@ impl Gain {
         );
         let sums = make(4 * partials.len() as u64, U::STORAGE | U::COPY_DST);
         let table = make(511 * 4, U::STORAGE | U::COPY_SRC);
+        let results = make(u64::from(RESULT_WORDS) * 4, U::STORAGE);
         let staging = make(511 * 4, U::MAP_READ | U::COPY_DST);
         ctx.queue
             .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
         ctx.queue
             .write_buffer(&sums, 0, bytemuck::cast_slice(partials));
-        let bind = ctx.bind(&self.table, &[(0, &uniform), (3, &sums), (4, &table)]);
+        let bind = ctx.bind(
+            &self.table,
+            &[(0, &uniform), (3, &sums), (4, &table), (6, &results)],
+        );
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());

@@ -18,7 +18,8 @@ impl Histogram {
         Self(Kernel::new(ctx, "histogram.wgsl", SOURCE, "histogram"))
     }
 
-    /// Adds the histogram of `src` into `hist` (cleared beforehand by the caller).
+    /// Adds the histogram of each frame of `src` into its 256 bins of `hist` (cleared beforehand
+    /// by the caller).
     pub fn pass(
         &self,
         ctx: &GpuContext,

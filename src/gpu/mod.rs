@@ -2,9 +2,11 @@
 //!
 //! One shader per stage in `shaders/` and, next to each, the file here that dispatches it:
 //! [`layout`] (frame upload), [`morph`] (disk dilation/erosion, for the closing and the speckle
-//! opening), [`gain`] (eq. 2.7), [`histogram`], [`binarize`] and [`moments`] (eq. 3.1). Otsu's
-//! threshold (eq. 2.8/2.9) is chosen on the CPU from the GPU's histogram with
-//! [`crate::vision::otsu_threshold`], so the choice is the reference's by construction.
+//! opening), [`gain`] (eq. 2.7), [`histogram`], [`otsu`] (eq. 2.8/2.9), [`binarize`] and
+//! [`moments`] (eq. 3.1). A batch of frames is one submission; a frame's readback is its result
+//! record ([`params::RESULT_WORDS`] words: status, threshold, pixel sum, 28 moments).
+//! Each new kernel has a CPU twin that runs the same steps on the same words
+//! ([`morph::twin`], [`otsu::otsu_scan`], [`moments::frame_moments`], [`wide`]).
 //! The shaders use 32-bit integers only, so they also run where 64-bit shader integers do not.
 
 /// The WGSL source of `shaders/$file` with `shaders/params.wgsl` (the one `struct Params`)
@@ -28,10 +30,12 @@ pub mod histogram;
 pub mod layout;
 pub mod moments;
 pub mod morph;
+pub mod otsu;
 pub mod params;
+pub mod wide;
 
 pub use context::{GpuContext, describe_adapter};
 pub use error::GpuError;
-pub use extractor::{DEFAULT_BATCH, GpuExtractor};
+pub use extractor::{DEFAULT_BATCH, DeviceBatch, GpuExtractor};
 pub use frame::FrameDims;
 pub use params::Params;

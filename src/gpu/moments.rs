@@ -1,20 +1,33 @@
-//! Dispatches `shaders/moments.wgsl` and combines its per-tile sums into exact raw moments
-//! (thesis eq. 3.1, REFERENCE.md 3).
+//! Dispatches `shaders/moments.wgsl`, which reduces the mask to one exact set of raw moments
+//! per frame (thesis eq. 3.1, docs/reference.md 3) on the GPU, and its CPU twins
+//! ([`tile_sums`], [`moments_group`], [`frame_moments`]), which run the shader's steps in the
+//! same 32-bit words.
 //!
 //! A tile at origin `(x0, y0)` holds `s_kl = sum u'^k v'^l` in tile-local coordinates, so its
-//! moments are `m_pq = sum_k sum_l C(p,k) C(q,l) x0^(p-k) y0^(q-l) s_kl`: every term is
-//! non-negative and at most the frame's `m_pq`, so `u128` (the reference's type) holds them all.
+//! moments are `m_pq = sum_k sum_l C(p,k) C(q,l) x0^(p-k) y0^(q-l) s_kl`: the shader applies
+//! the `x0` shift per tile and the `y0` shift once per group of tiles of one tile row.
 
 use super::{
     FrameDims, GpuContext,
-    frame::{Dispatch, Kernel, MOMENT_COUNT, MOMENT_TILE},
+    frame::{Dispatch, Kernel},
+    params::{MOMENT_COUNT, MOMENT_TILE, RESULT_MOMENTS, WIDE_WORDS},
+    wide::{add4, mul4, mul32, to_u128},
 };
 use crate::vision::{MAX_ORDER, RawMoments};
+use image::GrayImage;
 
-/// WGSL source (with `shaders/params.wgsl` prepended).
-pub const SOURCE: &str = shader_source!("moments.wgsl");
+/// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/params.wgsl"),
+    include_str!("../../shaders/wide.wgsl"),
+    include_str!("../../shaders/moments.wgsl")
+);
+
+/// Tiles per workgroup (keep in sync with `GROUP_TILES` in `moments.wgsl`).
+pub const GROUP_TILES: u32 = 16;
 
 const N: usize = MAX_ORDER + 1;
+const COUNT: usize = MOMENT_COUNT as usize;
 
 /// The moments pipeline.
 #[derive(Debug)]
@@ -26,95 +39,146 @@ impl Moments {
         Self(Kernel::new(ctx, "moments.wgsl", SOURCE, "moments"))
     }
 
-    /// Per-tile sums of `mask` into `tiles`.
+    /// Adds the moments of each frame's `mask` into its result record (zeroed beforehand).
     pub fn pass(
         &self,
         ctx: &GpuContext,
         dims: &FrameDims,
         params: &wgpu::Buffer,
         mask: &wgpu::Buffer,
-        tiles: &wgpu::Buffer,
+        results: &wgpu::Buffer,
     ) -> Dispatch {
-        let groups = (dims.tiles_x.div_ceil(16), dims.tiles_y);
-        self.0.dispatch(ctx, &[params, mask, tiles], groups)
+        let groups = (dims.tiles_x.div_ceil(GROUP_TILES), dims.tiles_y);
+        self.0.dispatch(ctx, &[params, mask, results], groups)
     }
 }
 
-/// Position of `s_pq` among a tile's 28 sums (order p = 0..6, q = 0..6-p, as the shader).
+/// Position of `m_pq` among the 28 (order p = 0..6, q = 0..6-p, as the shader).
 pub fn moment_index(p: usize, q: usize) -> usize {
     (0..p).map(|k| N - k).sum::<usize>() + q
 }
 
-fn binomials() -> [[u128; N]; N] {
-    let mut c = [[0u128; N]; N];
-    for n in 0..N {
-        c[n][0] = 1;
-        for k in 1..=n {
-            c[n][k] = c[n - 1][k - 1] + if k < n { c[n - 1][k] } else { 0 };
+/// The `(p, q)` at position `e` (inverse of [`moment_index`]).
+pub fn moment_pq(e: usize) -> (usize, usize) {
+    let (mut p, mut start) = (0, 0);
+    while start + N - p <= e {
+        start += N - p;
+        p += 1;
+    }
+    (p, e - start)
+}
+
+fn binomial(n: u32, k: u32) -> u32 {
+    (0..k).fold(1, |c, i| c * (n - i) / (i + 1))
+}
+
+/// Step 1 of the shader: the 28 tile-local sums `s_kl` of tile `(tx, ty)` of a mask.
+pub fn tile_sums(mask: &GrayImage, tx: u32, ty: u32) -> [u32; COUNT] {
+    let mut acc = [0u32; COUNT];
+    let (w, h) = mask.dimensions();
+    for vl in 0..MOMENT_TILE {
+        let v = ty * MOMENT_TILE + vl;
+        if v >= h {
+            break;
         }
-    }
-    c
-}
-
-fn powers(x: u64) -> [u128; N] {
-    let mut p = [1u128; N];
-    for k in 1..N {
-        p[k] = p[k - 1] * u128::from(x);
-    }
-    p
-}
-
-/// Combines the per-tile sums of a frame into its raw moments, exactly.
-///
-/// Tiles of one tile row share `y0`: each tile is shifted in `u` into the row's sums, and each
-/// row once in `v`.
-pub fn combine(tiles: &[u32], dims: &FrameDims) -> RawMoments {
-    let c = binomials();
-    let mut out = RawMoments::default();
-    let (tx_n, ty_n) = (dims.tiles_x as usize, dims.tiles_y as usize);
-    for ty in 0..ty_n {
-        // row[p][l] = sum over the row's pixels of u^p v'^l (u global, v' tile-local).
-        let mut row = [[0u128; N]; N];
-        let mut any = false;
-        for tx in 0..tx_n {
-            let s = &tiles[(ty * tx_n + tx) * MOMENT_COUNT..][..MOMENT_COUNT];
-            if s[0] == 0 {
-                continue;
-            }
-            any = true;
-            let xp = powers(tx as u64 * u64::from(MOMENT_TILE));
-            for p in 0..N {
-                for l in 0..N - p {
-                    let mut acc = 0u128;
-                    for k in 0..=p {
-                        acc += c[p][k] * xp[p - k] * u128::from(s[moment_index(k, l)]);
-                    }
-                    row[p][l] += acc;
+        let mut s = [0u32; N];
+        for i in 0..MOMENT_TILE {
+            let u = tx * MOMENT_TILE + i;
+            if u < w && mask.get_pixel(u, v)[0] != 0 {
+                let mut pw = 1u32;
+                for sp in &mut s {
+                    *sp += pw;
+                    pw = pw.wrapping_mul(i);
                 }
             }
         }
-        if !any {
+        if s[0] > 0 {
+            let mut k = 0;
+            for (p, sp) in s.iter().enumerate() {
+                let mut vq = 1u32;
+                for _ in 0..N - p {
+                    acc[k] = acc[k].wrapping_add(sp.wrapping_mul(vq));
+                    vq = vq.wrapping_mul(vl);
+                    k += 1;
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// Steps 2-4 of the shader for one workgroup: the tile sums of tiles `group_x * 16 ..` of tile
+/// row `ty`, shifted to the frame origin, as 4-word integers.
+pub fn moments_group(sums: &[[u32; COUNT]], group_x: u32, ty: u32) -> [[u32; 4]; COUNT] {
+    let mut row = [[0u32; 4]; COUNT];
+    for (t, s) in sums.iter().enumerate() {
+        if s[0] == 0 {
             continue;
         }
-        let yp = powers(ty as u64 * u64::from(MOMENT_TILE));
-        for p in 0..N {
-            for q in 0..N - p {
-                let mut acc = 0u128;
-                for l in 0..=q {
-                    acc += c[q][l] * yp[q - l] * row[p][l];
-                }
-                out.m[p][q] += acc;
+        let x0 = (group_x * GROUP_TILES + t as u32) * MOMENT_TILE;
+        for (e, r) in row.iter_mut().enumerate() {
+            let (p, l) = moment_pq(e);
+            let mut a = [0u32; 4];
+            for k in 0..=p {
+                let (lo, hi) = mul32(binomial(p as u32, k as u32), s[moment_index(k, l)]);
+                a = add4(mul4(a, x0), [lo, hi, 0, 0]);
+            }
+            *r = add4(*r, a);
+        }
+    }
+    let y0 = ty * MOMENT_TILE;
+    std::array::from_fn(|o| {
+        let (p, q) = moment_pq(o);
+        let mut m = [0u32; 4];
+        for l in 0..=q {
+            m = add4(
+                mul4(m, y0),
+                mul4(row[moment_index(p, l)], binomial(q as u32, l as u32)),
+            );
+        }
+        m
+    })
+}
+
+/// The whole shader on the CPU: every workgroup's moments added into one record with 4-word
+/// additions (the shader's atomic adds with carries give the same sum in any order).
+pub fn frame_moments(mask: &GrayImage) -> RawMoments {
+    let dims = FrameDims::new(mask.width(), mask.height());
+    let mut total = [[0u32; 4]; COUNT];
+    for ty in 0..dims.tiles_y {
+        for gx in 0..dims.tiles_x.div_ceil(GROUP_TILES) {
+            let sums: Vec<[u32; COUNT]> = (gx * GROUP_TILES..((gx + 1) * GROUP_TILES).min(dims.tiles_x))
+                .map(|tx| tile_sums(mask, tx, ty))
+                .collect();
+            for (t, m) in total.iter_mut().zip(moments_group(&sums, gx, ty)) {
+                *t = add4(*t, m);
             }
         }
+    }
+    let words: Vec<u32> = total.iter().flatten().copied().collect();
+    read_moments(&words)
+}
+
+/// The raw moments from the 28 x 4 words of a result record's moment part.
+pub fn read_moments(words: &[u32]) -> RawMoments {
+    let mut out = RawMoments::default();
+    for e in 0..COUNT {
+        let (p, q) = moment_pq(e);
+        let w = WIDE_WORDS as usize;
+        out.m[p][q] = to_u128(&words[e * w..][..w]);
     }
     out
 }
 
+/// Offset of the moments in a result record, in words.
+pub const MOMENTS_OFFSET: usize = RESULT_MOMENTS as usize;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
 
-    /// The bound quoted in moments.wgsl: every per-tile sum of REFERENCE.md 3's `m_pq` fits u32.
+    /// The bound quoted in moments.wgsl: every per-tile sum of eq. 3.1's `m_pq` fits u32.
     #[test]
     fn tile_sums_fit_u32() {
         let t = u128::from(MOMENT_TILE);
@@ -130,44 +194,62 @@ mod tests {
 
     #[test]
     fn index_covers_the_28_moments_once() {
-        let mut seen = [false; MOMENT_COUNT];
+        let mut seen = [false; COUNT];
         for p in 0..N {
             for q in 0..N - p {
-                assert!(!seen[moment_index(p, q)]);
-                seen[moment_index(p, q)] = true;
+                let e = moment_index(p, q);
+                assert!(!seen[e]);
+                seen[e] = true;
+                assert_eq!(moment_pq(e), (p, q));
             }
         }
         assert!(seen.iter().all(|&s| s));
     }
 
-    /// The shader's sums, computed here in the shader's shape, combine to eq. 3.1's moments.
+    /// The twin of the shader's reduction equals eq. 3.1's moments of `RawMoments::of_mask`,
+    /// on random masks of sizes that are not multiples of the tile or of the group.
     #[test]
-    fn combined_tiles_equal_the_reference_moments() {
-        let (w, h) = (37u32, 21u32);
-        let mask = image::GrayImage::from_fn(w, h, |u, v| {
-            image::Luma([if (u * 7 + v * 3) % 5 < 2 || u == 36 {
-                255
-            } else {
-                0
-            }])
-        });
-        let dims = FrameDims::new(w, h);
-        let mut tiles = vec![0u32; (dims.tiles_x * dims.tiles_y) as usize * MOMENT_COUNT];
-        for v in 0..h {
-            for u in 0..w {
-                if mask.get_pixel(u, v)[0] == 0 {
-                    continue;
-                }
-                let (tx, ty) = ((u / 16) as usize, (v / 16) as usize);
-                let (ul, vl) = (u % 16, v % 16);
-                for p in 0..N {
-                    for q in 0..N - p {
-                        tiles[(ty * dims.tiles_x as usize + tx) * MOMENT_COUNT
-                            + moment_index(p, q)] += ul.pow(p as u32) * vl.pow(q as u32);
-                    }
+    fn frame_moments_equal_the_reference() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for (w, h) in [(1, 1), (37, 21), (300, 17), (5, 290), (257, 33)] {
+            let density = rng.gen_range(0.05..1.0);
+            let mask = GrayImage::from_fn(w, h, |_, _| {
+                image::Luma([if rng.gen_bool(density) { 255 } else { 0 }])
+            });
+            assert_eq!(frame_moments(&mask), RawMoments::of_mask(&mask), "{w}x{h}");
+        }
+    }
+
+    /// A full mask at the largest side: the 4-word sums reach ~2^120 and stay exact.
+    #[test]
+    fn far_tiles_shift_exactly() {
+        let side = crate::vision::MAX_SIDE;
+        // One tile row at the bottom-right corner of a MAX_SIDE frame, all object.
+        let (tx, ty) = ((side - 1) / MOMENT_TILE, (side - 1) / MOMENT_TILE);
+        let full = [0u32; COUNT].map(|_| 0);
+        let mut sums = full;
+        for vl in 0..MOMENT_TILE {
+            for ul in 0..MOMENT_TILE {
+                for e in 0..COUNT {
+                    let (p, q) = moment_pq(e);
+                    sums[e] += ul.pow(p as u32) * vl.pow(q as u32);
                 }
             }
         }
-        assert_eq!(combine(&tiles, &dims), RawMoments::of_mask(&mask));
+        let gx = tx / GROUP_TILES;
+        let mut group = vec![[0u32; COUNT]; (tx % GROUP_TILES) as usize];
+        group.push(sums);
+        let got = moments_group(&group, gx, ty);
+        for (e, m) in got.iter().enumerate() {
+            let (p, q) = moment_pq(e);
+            let want: u128 = (0..MOMENT_TILE)
+                .flat_map(|vl| (0..MOMENT_TILE).map(move |ul| (ul, vl)))
+                .map(|(ul, vl)| {
+                    u128::from(tx * MOMENT_TILE + ul).pow(p as u32)
+                        * u128::from(ty * MOMENT_TILE + vl).pow(q as u32)
+                })
+                .sum();
+            assert_eq!(to_u128(m), want, "m{p}{q}");
+        }
     }
 }
