@@ -51,6 +51,10 @@ struct Step {
 @group(0) @binding(4) var<storage, read_write> levels: array<u32>;
 @group(0) @binding(5) var<storage, read> half_widths: array<u32>;
 
+// Words of one row a thread of `combine`, `transfer` and `chord_level` computes, one after the
+// other (keep in sync with `gpu::morph::RUN`): fewer, longer threads cost less per word.
+const RUN: u32 = 8u;
+
 // Byte-wise maximum of two words of 4 pixels.
 fn max4(a: u32, b: u32) -> u32 {
     // Per byte 0x80 + low7(a) - low7(b): no borrow crosses a byte; bit 7 is low7(a) >= low7(b).
@@ -72,14 +76,20 @@ fn read_src(origin: u32, stride: u32, x: i32, y: i32) -> u32 {
 }
 
 // dst = max(sq, src at each of the `count` offsets), on regions of the same geometry.
-@compute @workgroup_size(16, 16)
+@compute @workgroup_size(4, 64)
 fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let cw = gid.x;
     let r = gid.y;
-    if cw >= step.cols || r >= step.rows {
+    if r >= step.rows {
         return;
     }
-    let origin = gid.z * step.src_frame + step.src_base;
+    let end = min(step.cols, (gid.x + 1u) * RUN);
+    for (var cw = gid.x * RUN; cw < end; cw++) {
+        combine_word(gid.z, cw, r);
+    }
+}
+
+fn combine_word(z: u32, cw: u32, r: u32) {
+    let origin = z * step.src_frame + step.src_base;
     let x = i32(4u * cw);
     let y = i32(r);
     var v = sq[origin + r * step.src_stride + cw];
@@ -93,24 +103,30 @@ fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
     if step.count > 3u {
         v = max4(v, read_src(origin, step.src_stride, x + step.ox3, y + step.oy3));
     }
-    dst[gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
+    dst[z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
 }
 
 // Writes every word of the destination region: the source image read at offset (ox0, oy0)
 // where the word holds image pixels (bytes past the image's last column 0), else 0; each pixel
 // XOR `inv`.
-@compute @workgroup_size(16, 16)
+@compute @workgroup_size(4, 64)
 fn transfer(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let cw = gid.x;
     let r = gid.y;
-    if cw >= step.cols || r >= step.rows {
+    if r >= step.rows {
         return;
     }
+    let end = min(step.cols, (gid.x + 1u) * RUN);
+    for (var cw = gid.x * RUN; cw < end; cw++) {
+        transfer_word(gid.z, cw, r);
+    }
+}
+
+fn transfer_word(z: u32, cw: u32, r: u32) {
     let px = i32(4u * cw) - i32(step.dst_x0);
     let py = i32(r) - i32(step.dst_y0);
     var v = 0u;
     if px >= 0 && py >= 0 && px < i32(step.width) && py < i32(step.height) {
-        let origin = gid.z * step.src_frame + step.src_base;
+        let origin = z * step.src_frame + step.src_base;
         v = read_src(origin, step.src_stride, i32(step.src_x0) + px + step.ox0, i32(step.src_y0) + py + step.oy0);
         v ^= step.inv * 0x01010101u;
         let valid = step.width - u32(px);
@@ -118,19 +134,25 @@ fn transfer(@builtin(global_invocation_id) gid: vec3<u32>) {
             v &= (1u << (8u * valid)) - 1u;
         }
     }
-    dst[gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
+    dst[z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
 }
 
 // Level k of the sparse table from level k - 1 (regions at src_base and dst_base of `levels`):
 // max of the pixel and the one ox0 = 2^(k-1) to its right; pixels past the row read 0.
-@compute @workgroup_size(16, 16)
+@compute @workgroup_size(4, 64)
 fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let cw = gid.x;
     let r = gid.y;
-    if cw >= step.cols || r >= step.rows {
+    if r >= step.rows {
         return;
     }
-    let row = gid.z * step.src_frame + step.src_base + r * step.src_stride;
+    let end = min(step.cols, (gid.x + 1u) * RUN);
+    for (var cw = gid.x * RUN; cw < end; cw++) {
+        chord_level_word(gid.z, cw, r);
+    }
+}
+
+fn chord_level_word(z: u32, cw: u32, r: u32) {
+    let row = z * step.src_frame + step.src_base + r * step.src_stride;
     let a = levels[row + cw];
     let x = 4u * cw + u32(step.ox0);
     let wi = x / 4u;
@@ -147,7 +169,7 @@ fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
     if sh != 0u {
         b = (lo >> sh) | (hi << (32u - sh));
     }
-    levels[gid.z * step.src_frame + step.dst_base + r * step.src_stride + cw] = max4(a, b);
+    levels[z * step.src_frame + step.dst_base + r * step.src_stride + cw] = max4(a, b);
 }
 
 // Pixel x of row y of level k (`src_base` = words per level).

@@ -375,3 +375,109 @@ fn task1_log_is_identical_on_gpu_and_cpu() {
         "log.csv differs between the CPU and the GPU"
     );
 }
+
+/// `examples/gpu_fill.wgsl`'s frame, drawn on the CPU.
+fn gpu_fill_reference(w: u32, h: u32, c: (u32, u32), a: (u32, u32)) -> GrayImage {
+    GrayImage::from_fn(w, h, |x, y| {
+        let (dx, dy) = (i64::from(x) - i64::from(c.0), i64::from(y) - i64::from(c.1));
+        let (ax2, ay2) = (i64::from(a.0 * a.0), i64::from(a.1 * a.1));
+        let v = if dx * dx * ay2 + dy * dy * ax2 <= ax2 * ay2 {
+            40
+        } else {
+            150 + 60 * x / w + (x * 7 + y * 13) % 9
+        };
+        Luma([v as u8])
+    })
+}
+
+/// Frames drawn on the device by the example's shader and taken from the caller's buffer by
+/// `GpuExtractor::submit_device_frames` (on a context made with `GpuContext::from_device`):
+/// threshold, pixel sum and every moment equal the CPU reference of the same frames, and the
+/// device-side result records hold what the CPU reads.
+#[test]
+fn frames_on_the_callers_device_match_the_reference() {
+    use wgpu::util::DeviceExt;
+    let Some(ctx) = gpu() else { return };
+    let dev = Arc::new(
+        GpuContext::from_device(ctx.device.clone(), ctx.queue.clone()).expect("own device"),
+    );
+    let device = &dev.device;
+    // Width not a multiple of 4: the raw layout differs from the strided one.
+    let (w, h) = (203u32, 117u32);
+    let shapes = [((100, 60), (40, 25)), ((20, 100), (15, 30)), ((150, 20), (60, 12))];
+    let frame_words = (w * h).div_ceil(4);
+    let frames = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("frames"),
+        size: u64::from(frame_words) * 4 * shapes.len() as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("gpu_fill.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("../examples/gpu_fill.wgsl").into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("fill"),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    for (z, (c, a)) in shapes.iter().enumerate() {
+        let fill: [u32; 7] = [w, h, z as u32 * frame_words, c.0, c.1, a.0, a.1];
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("fill"),
+            contents: bytemuck::cast_slice(&fill),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = dev.bind(&pipeline, &[(0, &uniform), (1, &frames)]);
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups(frame_words.div_ceil(256), 1, 1);
+    }
+    dev.queue.submit([enc.finish()]);
+    let params = Params::default();
+    let mut ex = GpuExtractor::new(dev.clone(), params, shapes.len()).expect("GPU extractor");
+    let batch = ex
+        .submit_device_frames(&frames, w, h, shapes.len())
+        .expect("device batch");
+    assert_eq!(batch.len(), shapes.len());
+    let results = batch.results().clone();
+    let got = ex.read_device_batch(batch);
+    let mut cpu = ReferenceExtractor { params };
+    for (z, (c, a)) in shapes.iter().enumerate() {
+        let want = cpu.extract(&gpu_fill_reference(w, h, *c, *a));
+        assert_eq!(got[z], want, "frame {z}");
+        assert!(want.expect("a frame with an object").moments.area() > 0);
+    }
+    // The records are still on the device: copy them out and compare with what was read.
+    let words = ibvs::gpu::params::RESULT_WORDS as u64 * shapes.len() as u64;
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("check"),
+        size: words * 4,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(&results, 0, &staging, 0, words * 4);
+    dev.queue.submit([enc.finish()]);
+    staging.map_async(wgpu::MapMode::Read, .., |_| {});
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .expect("poll");
+    let rec: Vec<u32> = bytemuck::cast_slice(&staging.get_mapped_range(..).expect("mapped")).to_vec();
+    for (z, g) in got.iter().enumerate() {
+        let g = g.as_ref().expect("result");
+        let r = &rec[z * ibvs::gpu::params::RESULT_WORDS as usize..];
+        assert_eq!(r[1], u32::from(g.threshold), "frame {z}: threshold word");
+        assert_eq!(
+            u64::from(r[2]) | (u64::from(r[3]) << 32),
+            g.sum,
+            "frame {z}: sum words"
+        );
+        assert_eq!(ibvs::gpu::moments::read_moments(&r[4..]), g.moments, "frame {z}");
+    }
+}

@@ -117,8 +117,12 @@ fn shader_constants_match_rust() {
     assert_eq!(ep.workgroup_size, [16, 16, 1]);
     let (_, morph) = &modules[1];
     for ep in &morph.entry_points {
-        let side = gpu::morph::GROUP_SIDE;
-        assert_eq!(ep.workgroup_size, [side, side, 1], "morph.wgsl {}", ep.name);
+        let (x, y) = if ep.name == "chords" {
+            (16, 16)
+        } else {
+            gpu::morph::GROUP_RUNS
+        };
+        assert_eq!(ep.workgroup_size, [x, y, 1], "morph.wgsl {}", ep.name);
     }
 }
 

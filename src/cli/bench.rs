@@ -164,7 +164,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let st = g.stage_times(&frames[0], 5.min(args.frames).max(1))?;
                 let st = st
                     .into_iter()
-                    .map(|(n, d)| (n.to_string(), ms(d)))
+                    .map(|s| {
+                        let cpu = s.cpu.map(|c| format!(" (CPU {:.3} ms)", ms(c)));
+                        (format!("{}{}", s.label, cpu.unwrap_or_default()), ms(s.wall))
+                    })
                     .collect();
                 (Box::new(g), Some(ctx.describe()), st)
             }

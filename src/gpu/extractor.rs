@@ -468,16 +468,46 @@ impl GpuExtractor {
     }
 }
 
+/// CPU time of the whole process so far (every thread: a software adapter's too), where the
+/// platform reports it.
+pub fn process_cpu_time() -> Option<std::time::Duration> {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid timespec for the call to write.
+        let ok = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) } == 0;
+        ok.then(|| std::time::Duration::new(t.tv_sec as u64, t.tv_nsec as u32))
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+/// The time one stage of the GPU front end takes.
+#[derive(Debug, Clone, Copy)]
+pub struct StageTime {
+    /// The stage.
+    pub label: &'static str,
+    /// Median wall time of one run (its submission and wait included).
+    pub wall: std::time::Duration,
+    /// Mean CPU time of the process per run (with a software adapter: the shaders' work).
+    pub cpu: Option<std::time::Duration>,
+}
+
 impl GpuExtractor {
-    /// Median wall time of each stage of one frame (the dispatches of one stage submitted
-    /// together and waited for), plus the upload and the readback of the result record: each
-    /// includes one submission's overhead, so the whole frame (one submission) costs less than
-    /// their sum.
+    /// The time of each stage of one frame (the dispatches of one stage submitted together
+    /// and waited for), plus the upload and the readback of the result record: each includes
+    /// one submission's overhead, so the whole frame (one submission) costs less than their
+    /// sum.
     pub fn stage_times(
         &mut self,
         frame: &GrayImage,
         reps: usize,
-    ) -> Result<Vec<(&'static str, std::time::Duration)>, VisionError> {
+    ) -> Result<Vec<StageTime>, VisionError> {
         // One full run allocates the buffers and leaves valid intermediate images in set 0.
         self.extract(frame)?;
         let dims = self.dims.expect("buffers are allocated");
@@ -489,25 +519,35 @@ impl GpuExtractor {
                 .map(|_| ())
                 .map_err(backend)
         };
-        let median = |f: &mut dyn FnMut() -> Result<(), VisionError>| {
-            let mut t = Vec::with_capacity(reps.max(1));
-            for _ in 0..reps.max(1) {
+        let reps = reps.max(1);
+        let median = |label: &'static str, f: &mut dyn FnMut() -> Result<(), VisionError>| {
+            let mut t = Vec::with_capacity(reps);
+            let cpu0 = process_cpu_time();
+            for _ in 0..reps {
                 let start = std::time::Instant::now();
                 f()?;
                 t.push(start.elapsed());
             }
+            let cpu = match (cpu0, process_cpu_time()) {
+                (Some(a), Some(b)) => Some(b.saturating_sub(a) / reps as u32),
+                _ => None,
+            };
             t.sort();
-            Ok::<_, VisionError>(t[t.len() / 2])
+            Ok::<_, VisionError>(StageTime {
+                label,
+                wall: t[t.len() / 2],
+                cpu,
+            })
         };
         let mut out = Vec::new();
-        out.push((
+        out.push(median(
             "upload",
-            median(&mut || {
+            &mut || {
                 slots.upload(&ctx.queue, 0, &dims, frame.as_raw());
                 ctx.queue.submit([]);
                 wait_all()
-            })?,
-        ));
+            },
+        )?);
         let mut k = 0;
         while k < slots.dispatches.len() {
             let label = slots.dispatches[k].label;
@@ -516,9 +556,9 @@ impl GpuExtractor {
                 e += 1;
             }
             let group = &slots.dispatches[k..e];
-            out.push((
+            out.push(median(
                 label,
-                median(&mut || {
+                &mut || {
                     let mut enc = ctx.device.create_command_encoder(&Default::default());
                     {
                         let mut pass = enc.begin_compute_pass(&Default::default());
@@ -528,13 +568,13 @@ impl GpuExtractor {
                     }
                     ctx.queue.submit([enc.finish()]);
                     wait_all()
-                })?,
-            ));
+                },
+            )?);
             k = e;
         }
-        out.push((
+        out.push(median(
             "readback",
-            median(&mut || {
+            &mut || {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
                 enc.copy_buffer_to_buffer(&slots.results, 0, &slots.readback, 0, RECORD_BYTES);
                 ctx.queue.submit([enc.finish()]);
@@ -543,8 +583,8 @@ impl GpuExtractor {
                 check_mapped(&ctx.device, &flag)?;
                 slots.readback.unmap();
                 Ok(())
-            })?,
-        ));
+            },
+        )?);
         Ok(out)
     }
 }

@@ -36,6 +36,6 @@ pub mod wide;
 
 pub use context::{GpuContext, describe_adapter};
 pub use error::GpuError;
-pub use extractor::{DEFAULT_BATCH, DeviceBatch, GpuExtractor};
+pub use extractor::{DEFAULT_BATCH, DeviceBatch, GpuExtractor, StageTime, process_cpu_time};
 pub use frame::FrameDims;
 pub use params::Params;

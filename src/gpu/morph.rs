@@ -18,8 +18,13 @@ pub const SOURCE: &str = shader_source!("morph.wgsl");
 /// 2^31).
 pub const MAX_RADIUS: u32 = 4096;
 
-/// Threads per workgroup side of the morphology passes (`@workgroup_size(16, 16)`).
-pub const GROUP_SIDE: u32 = 16;
+/// Workgroup size of `combine`, `transfer` and `chord_level` (`@workgroup_size(4, 64)`); the
+/// `chords` pass has 16 x 16.
+pub const GROUP_RUNS: (u32, u32) = (4, 64);
+
+/// Words of one row a thread of `combine`, `transfer` and `chord_level` computes (`RUN` in
+/// `morph.wgsl`).
+pub const RUN: u32 = 8;
 
 /// An entry point of `morph.wgsl`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,10 +74,11 @@ pub struct Op {
 impl Op {
     /// Workgroups in x and y (z is the number of frames).
     pub fn groups(&self) -> (u32, u32) {
-        (
-            self.step.cols.div_ceil(GROUP_SIDE),
-            self.step.rows.div_ceil(GROUP_SIDE),
-        )
+        let (x, y) = match self.entry {
+            Entry::Chords => (16, 16),
+            _ => (GROUP_RUNS.0 * RUN, GROUP_RUNS.1),
+        };
+        (self.step.cols.div_ceil(x), self.step.rows.div_ceil(y))
     }
 }
 

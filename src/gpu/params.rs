@@ -68,7 +68,7 @@ pub const STATUS_ALL_BLACK: u32 = 1;
 pub const STATUS_SINGLE_LEVEL: u32 = 2;
 
 /// The constants above by their WGSL names, for the naga check.
-pub const CONSTANTS: [(&str, u32); 14] = [
+pub const CONSTANTS: [(&str, u32); 15] = [
     ("WORDS_PER_GROUP", WORDS_PER_GROUP),
     ("TABLE_LEN", TABLE_LEN),
     ("MOMENT_TILE", MOMENT_TILE),
@@ -83,6 +83,7 @@ pub const CONSTANTS: [(&str, u32); 14] = [
     ("STATUS_ALL_BLACK", STATUS_ALL_BLACK),
     ("STATUS_SINGLE_LEVEL", STATUS_SINGLE_LEVEL),
     ("GROUP_TILES", super::moments::GROUP_TILES),
+    ("RUN", super::morph::RUN),
 ];
 
 /// Uniform parameters of one morphology dispatch (`struct Step` in `morph.wgsl`).
