@@ -7,10 +7,11 @@
 //
 // Two schemes, chosen per radius in `gpu::morph::Plan`:
 // - The disk as a Minkowski sum of small factors (`vision::decompose::disk_decomposition`):
-//   one `combine` pass per pair of points, or per row or column doubling step of a square, or
-//   for a square's four tips. The passes run on a padded region around the image (0 outside the
-//   image, margins as wide as the whole sum reaches), so each intermediate is exact wherever a
-//   later pass reads it; `transfer` moves images in and out of that region.
+//   `combine` passes, each the max over a point set (a pair, a square's row or column line, or
+//   several consecutive factors summed, up to 16 offsets), or a square's four tips. The passes
+//   run on a padded region around the image (0 outside the image, margins as wide as the
+//   whole sum reaches), so each intermediate is exact wherever a later pass reads it;
+//   `transfer` moves images in and out of that region.
 // - Otherwise the disk's chords with a sparse table per row: `chord_level` builds level k
 //   (max over 2^k pixels) from level k - 1, `chords` takes each chord of the disk, clipped to
 //   the image, as the max of two entries of one level: O(r) per pixel.
@@ -34,14 +35,8 @@ struct Step {
     src_y0: u32,
     count: u32,
     inv: u32,
-    ox0: i32,
-    oy0: i32,
-    ox1: i32,
-    oy1: i32,
-    ox2: i32,
-    oy2: i32,
-    ox3: i32,
-    oy3: i32,
+    // Offsets (x, y) in pixels, two per entry: (x0, y0, x1, y1).
+    off: array<vec4<i32>, 8>,
 }
 
 @group(0) @binding(0) var<uniform> step: Step;
@@ -93,20 +88,15 @@ fn combine_word(z: u32, cw: u32, r: u32) {
     let x = i32(4u * cw);
     let y = i32(r);
     var v = sq[origin + r * step.src_stride + cw];
-    v = max4(v, read_src(origin, step.src_stride, x + step.ox0, y + step.oy0));
-    if step.count > 1u {
-        v = max4(v, read_src(origin, step.src_stride, x + step.ox1, y + step.oy1));
-    }
-    if step.count > 2u {
-        v = max4(v, read_src(origin, step.src_stride, x + step.ox2, y + step.oy2));
-    }
-    if step.count > 3u {
-        v = max4(v, read_src(origin, step.src_stride, x + step.ox3, y + step.oy3));
+    for (var i = 0u; i < step.count; i++) {
+        let o = step.off[i / 2u];
+        let d = select(o.xy, o.zw, (i & 1u) == 1u);
+        v = max4(v, read_src(origin, step.src_stride, x + d.x, y + d.y));
     }
     dst[z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
 }
 
-// Writes every word of the destination region: the source image read at offset (ox0, oy0)
+// Writes every word of the destination region: the source image read at offset off[0].xy
 // where the word holds image pixels (bytes past the image's last column 0), else 0; each pixel
 // XOR `inv`.
 @compute @workgroup_size(4, 64)
@@ -127,7 +117,7 @@ fn transfer_word(z: u32, cw: u32, r: u32) {
     var v = 0u;
     if px >= 0 && py >= 0 && px < i32(step.width) && py < i32(step.height) {
         let origin = z * step.src_frame + step.src_base;
-        v = read_src(origin, step.src_stride, i32(step.src_x0) + px + step.ox0, i32(step.src_y0) + py + step.oy0);
+        v = read_src(origin, step.src_stride, i32(step.src_x0) + px + step.off[0].x, i32(step.src_y0) + py + step.off[0].y);
         v ^= step.inv * 0x01010101u;
         let valid = step.width - u32(px);
         if valid < 4u {
@@ -138,7 +128,7 @@ fn transfer_word(z: u32, cw: u32, r: u32) {
 }
 
 // Level k of the sparse table from level k - 1 (regions at src_base and dst_base of `levels`):
-// max of the pixel and the one ox0 = 2^(k-1) to its right; pixels past the row read 0.
+// max of the pixel and the one off[0].x = 2^(k-1) to its right; pixels past the row read 0.
 @compute @workgroup_size(4, 64)
 fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = gid.y;
@@ -154,7 +144,7 @@ fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn chord_level_word(z: u32, cw: u32, r: u32) {
     let row = z * step.src_frame + step.src_base + r * step.src_stride;
     let a = levels[row + cw];
-    let x = 4u * cw + u32(step.ox0);
+    let x = 4u * cw + u32(step.off[0].x);
     let wi = x / 4u;
     let sh = (x % 4u) * 8u;
     var lo = 0u;

@@ -174,15 +174,16 @@ fn params(radius: u32, speckle_radius: u32, light: bool) -> Params {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
-    /// Random sizes (mostly not multiples of the 64x16 and 16x16 tiles), radii (both the tiled
-    /// and the direct morphology path), polarities and disturbances.
+    /// Random sizes (mostly not multiples of 4, of the 16x16 moment tiles or of a pass's
+    /// 32-pixel runs), radii 0..=30 (the decomposition's chains and the chord scheme where it
+    /// has none), polarities and disturbances.
     #[test]
     fn random_frames_match_the_reference(
         w in 1u32..150,
         h in 1u32..110,
         seed in any::<u64>(),
-        r in 0u32..16,
-        rs in 0u32..4,
+        r in 0u32..=30,
+        rs in 0u32..=4,
         light in any::<bool>(),
         d in 0usize..DISTURBANCES.len(),
     ) {
@@ -404,7 +405,11 @@ fn frames_on_the_callers_device_match_the_reference() {
     let device = &dev.device;
     // Width not a multiple of 4: the raw layout differs from the strided one.
     let (w, h) = (203u32, 117u32);
-    let shapes = [((100, 60), (40, 25)), ((20, 100), (15, 30)), ((150, 20), (60, 12))];
+    let shapes = [
+        ((100, 60), (40, 25)),
+        ((20, 100), (15, 30)),
+        ((150, 20), (60, 12)),
+    ];
     let frame_words = (w * h).div_ceil(4);
     let frames = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("frames"),
@@ -468,7 +473,8 @@ fn frames_on_the_callers_device_match_the_reference() {
     device
         .poll(wgpu::PollType::wait_indefinitely())
         .expect("poll");
-    let rec: Vec<u32> = bytemuck::cast_slice(&staging.get_mapped_range(..).expect("mapped")).to_vec();
+    let rec: Vec<u32> =
+        bytemuck::cast_slice(&staging.get_mapped_range(..).expect("mapped")).to_vec();
     for (z, g) in got.iter().enumerate() {
         let g = g.as_ref().expect("result");
         let r = &rec[z * ibvs::gpu::params::RESULT_WORDS as usize..];
@@ -478,6 +484,10 @@ fn frames_on_the_callers_device_match_the_reference() {
             g.sum,
             "frame {z}: sum words"
         );
-        assert_eq!(ibvs::gpu::moments::read_moments(&r[4..]), g.moments, "frame {z}");
+        assert_eq!(
+            ibvs::gpu::moments::read_moments(&r[4..]),
+            g.moments,
+            "frame {z}"
+        );
     }
 }

@@ -51,12 +51,32 @@ fn check_struct(name: &str, module: &naga::Module, ty_name: &str, fields: &[&str
     for (i, m) in members.iter().enumerate() {
         assert_eq!(m.offset, 4 * i as u32, "{name}: offset of {:?}", m.name);
         let inner = &module.types[m.ty].inner;
-        assert!(
-            *inner == naga::TypeInner::Scalar(naga::Scalar::U32)
-                || *inner == naga::TypeInner::Scalar(naga::Scalar::I32),
-            "{name}: {:?} is not a 32-bit integer",
-            m.name
-        );
+        let scalar = |t: &naga::TypeInner| {
+            *t == naga::TypeInner::Scalar(naga::Scalar::U32)
+                || *t == naga::TypeInner::Scalar(naga::Scalar::I32)
+        };
+        match inner {
+            // `Step::off`: 8 vec4<i32> at a 16-byte stride, packed like `[[i32; 4]; 8]`.
+            naga::TypeInner::Array { base, size, stride } => {
+                assert_eq!(*stride, 16, "{name}: {:?} stride", m.name);
+                assert_eq!(
+                    *size,
+                    naga::ArraySize::Constant(std::num::NonZeroU32::new(8).unwrap()),
+                    "{name}: {:?} length",
+                    m.name
+                );
+                assert_eq!(
+                    module.types[*base].inner,
+                    naga::TypeInner::Vector {
+                        size: naga::VectorSize::Quad,
+                        scalar: naga::Scalar::I32
+                    },
+                    "{name}: {:?} element",
+                    m.name
+                );
+            }
+            t => assert!(scalar(t), "{name}: {:?} is not a 32-bit integer", m.name),
+        }
     }
     assert_eq!(*span as usize, size, "{name}: {ty_name} size");
 }

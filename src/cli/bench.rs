@@ -58,14 +58,46 @@ struct Report {
     height: u32,
     frames: usize,
     batch: usize,
-    /// Median per-stage milliseconds.
+    /// Median per-stage milliseconds (wall time).
     stages_ms: Vec<(String, f64)>,
+    /// GPU: per-stage process CPU milliseconds (with a software adapter, the shaders' work).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    stages_cpu_ms: Vec<(String, f64)>,
     /// Median single-frame latency (upload to moments), milliseconds.
     latency_ms: f64,
     /// Frames per second of one frame at a time.
     latency_fps: f64,
     /// Frames per second of the batched run.
     batched_fps: f64,
+    /// With `--backend gpu`: the fast CPU path on the same frames in the same run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cpu_beside: Option<Beside>,
+}
+
+/// The fast CPU path measured beside the GPU, on the same frames.
+#[derive(Debug, serde::Serialize)]
+struct Beside {
+    /// Median single-frame latency, milliseconds.
+    latency_ms: f64,
+    /// Frames per second of `extract_batch` over the frames.
+    batched_fps: f64,
+    /// GPU batched time per frame over the fast CPU path's.
+    gpu_over_cpu: f64,
+}
+
+/// Single-frame latency (median) and batched frames/s of an extractor on `frames`.
+fn latency_and_batched(
+    ex: &mut dyn FeatureExtractor,
+    frames: &[GrayImage],
+) -> anyhow::Result<(Duration, f64)> {
+    // Warm-up (buffers for this size, caches), then one frame at a time.
+    ex.extract(&frames[0])?;
+    let lat: Vec<Duration> = frames.iter().map(|f| time(|| ex.extract(f)).1).collect();
+    let (results, total) = time(|| ex.extract_batch(frames));
+    for r in results {
+        r?;
+    }
+    Ok((median(lat), frames.len() as f64 / total.as_secs_f64()))
 }
 
 /// A dark ellipse on an unevenly lit, noisy background: the thesis' kind of frame.
@@ -166,7 +198,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .into_iter()
                     .map(|s| {
                         let cpu = s.cpu.map(|c| format!(" (CPU {:.3} ms)", ms(c)));
-                        (format!("{}{}", s.label, cpu.unwrap_or_default()), ms(s.wall))
+                        (
+                            format!("{}{}", s.label, cpu.unwrap_or_default()),
+                            ms(s.wall),
+                        )
                     })
                     .collect();
                 (Box::new(g), Some(ctx.describe()), st)
@@ -187,14 +222,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 (backend::open(kind, params)?.extractor, None, st)
             }
         };
-        // Warm-up (buffers for this size, caches), then one frame at a time.
-        ex.extract(&frames[0])?;
-        let lat: Vec<Duration> = frames.iter().map(|f| time(|| ex.extract(f)).1).collect();
-        let latency = median(lat);
-        let (results, total) = time(|| ex.extract_batch(&frames));
-        for r in results {
-            r?;
-        }
+        let (latency, batched_fps) = latency_and_batched(ex.as_mut(), &frames)?;
+        let cpu_beside = if gpu.is_some() {
+            let mut cpu = backend::open(BackendKind::Cpu, params)?.extractor;
+            let (l, fps) = latency_and_batched(cpu.as_mut(), &frames)?;
+            Some(Beside {
+                latency_ms: ms(l),
+                batched_fps: fps,
+                gpu_over_cpu: fps / batched_fps,
+            })
+        } else {
+            None
+        };
         reports.push(Report {
             backend: ex.name().to_string(),
             adapter,
@@ -203,9 +242,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             frames: args.frames,
             batch: args.batch,
             stages_ms,
+            stages_cpu_ms,
             latency_ms: ms(latency),
             latency_fps: 1.0 / latency.as_secs_f64(),
-            batched_fps: args.frames as f64 / total.as_secs_f64(),
+            batched_fps,
+            cpu_beside,
         });
     }
     if args.json {
@@ -224,12 +265,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .unwrap_or_default()
         );
         for (name, t) in &r.stages_ms {
-            println!("  {name:<22} {t:>10.3} ms");
+            match r.stages_cpu_ms.iter().find(|(n, _)| n == name) {
+                Some((_, c)) => println!("  {name:<22} {t:>10.3} ms wall {c:>10.3} ms CPU"),
+                None => println!("  {name:<22} {t:>10.3} ms"),
+            }
         }
         println!(
-            "  single frame (upload to moments) {:.3} ms = {:.1} fps; batched ({} frames, batch {}) {:.1} fps",
-            r.latency_ms, r.latency_fps, r.frames, r.batch, r.batched_fps
+            "  single frame (upload to moments) {:.3} ms = {:.1} fps; batched ({} frames, batch {}) {:.1} fps = {:.3} ms per frame",
+            r.latency_ms,
+            r.latency_fps,
+            r.frames,
+            r.batch,
+            r.batched_fps,
+            1e3 / r.batched_fps
         );
+        if let Some(c) = &r.cpu_beside {
+            println!(
+                "  fast CPU path, same frames, same run: single frame {:.3} ms; batched {:.1} fps = {:.3} ms per frame; GPU / CPU time per frame {:.1}x",
+                c.latency_ms,
+                c.batched_fps,
+                1e3 / c.batched_fps,
+                c.gpu_over_cpu
+            );
+        }
     }
     Ok(())
 }

@@ -199,7 +199,12 @@ impl GpuExtractor {
         }
         self.sets.clear();
         self.dims = None;
-        let plans = Plans::new(self.params.radius, self.params.speckle_radius, &dims);
+        let plans = Plans::new(
+            self.params.radius,
+            self.params.speckle_radius,
+            &dims,
+            super::morph::MERGE,
+        );
         let batch = u32::try_from(self.batch).map_err(backend)?;
         dims.check(self.ctx.limits(), &plans, batch)
             .map_err(backend)?;
@@ -540,14 +545,11 @@ impl GpuExtractor {
             })
         };
         let mut out = Vec::new();
-        out.push(median(
-            "upload",
-            &mut || {
-                slots.upload(&ctx.queue, 0, &dims, frame.as_raw());
-                ctx.queue.submit([]);
-                wait_all()
-            },
-        )?);
+        out.push(median("upload", &mut || {
+            slots.upload(&ctx.queue, 0, &dims, frame.as_raw());
+            ctx.queue.submit([]);
+            wait_all()
+        })?);
         let mut k = 0;
         while k < slots.dispatches.len() {
             let label = slots.dispatches[k].label;
@@ -556,35 +558,29 @@ impl GpuExtractor {
                 e += 1;
             }
             let group = &slots.dispatches[k..e];
-            out.push(median(
-                label,
-                &mut || {
-                    let mut enc = ctx.device.create_command_encoder(&Default::default());
-                    {
-                        let mut pass = enc.begin_compute_pass(&Default::default());
-                        for d in group {
-                            d.record(&mut pass, 1);
-                        }
+            out.push(median(label, &mut || {
+                let mut enc = ctx.device.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    for d in group {
+                        d.record(&mut pass, 1);
                     }
-                    ctx.queue.submit([enc.finish()]);
-                    wait_all()
-                },
-            )?);
+                }
+                ctx.queue.submit([enc.finish()]);
+                wait_all()
+            })?);
             k = e;
         }
-        out.push(median(
-            "readback",
-            &mut || {
-                let mut enc = ctx.device.create_command_encoder(&Default::default());
-                enc.copy_buffer_to_buffer(&slots.results, 0, &slots.readback, 0, RECORD_BYTES);
-                ctx.queue.submit([enc.finish()]);
-                let flag = map_read(&slots.readback, RECORD_BYTES);
-                wait_all()?;
-                check_mapped(&ctx.device, &flag)?;
-                slots.readback.unmap();
-                Ok(())
-            },
-        )?);
+        out.push(median("readback", &mut || {
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            enc.copy_buffer_to_buffer(&slots.results, 0, &slots.readback, 0, RECORD_BYTES);
+            ctx.queue.submit([enc.finish()]);
+            let flag = map_read(&slots.readback, RECORD_BYTES);
+            wait_all()?;
+            check_mapped(&ctx.device, &flag)?;
+            slots.readback.unmap();
+            Ok(())
+        })?);
         Ok(out)
     }
 }

@@ -264,20 +264,25 @@ impl BatchSlots {
         let table = buf("table", u64::from(TABLE_LEN) * 4 * b, U::STORAGE);
         let hist = buf("hist", 256 * 4 * b, U::STORAGE | U::COPY_DST);
         let record = u64::from(RESULT_WORDS) * 4;
-        let results = buf("results", record * b, U::STORAGE | U::COPY_SRC | U::COPY_DST);
+        let results = buf(
+            "results",
+            record * b,
+            U::STORAGE | U::COPY_SRC | U::COPY_DST,
+        );
         let readback = buf("readback", record * b, U::MAP_READ | U::COPY_DST);
         let params = buf(
             "params",
             std::mem::size_of::<Params>() as u64,
             U::UNIFORM | U::COPY_DST,
         );
-        ctx.queue.write_buffer(
-            &params,
-            0,
-            bytemuck::bytes_of(&dims.params(vp.polarity)),
-        );
+        ctx.queue
+            .write_buffer(&params, 0, bytemuck::bytes_of(&dims.params(vp.polarity)));
         let half = |p: &super::morph::Program| {
-            let b = buf("half widths", 4 * p.half_widths.len() as u64, U::STORAGE | U::COPY_DST);
+            let b = buf(
+                "half widths",
+                4 * p.half_widths.len() as u64,
+                U::STORAGE | U::COPY_DST,
+            );
             ctx.queue
                 .write_buffer(&b, 0, bytemuck::cast_slice(&p.half_widths));
             b
@@ -288,7 +293,11 @@ impl BatchSlots {
         let k = ctx.kernels();
         let mut d = Vec::new();
         if let Some(raw) = &raw {
-            d.push(k.layout.unpack(ctx, dims, &params, raw, &input).named("unpack"));
+            d.push(
+                k.layout
+                    .unpack(ctx, dims, &params, raw, &input)
+                    .named("unpack"),
+            );
         }
         {
             let r = |buf: Buf| match buf {
@@ -319,7 +328,10 @@ impl BatchSlots {
                 Buf::Levels => &levels,
                 Buf::Half => &half_open,
             };
-            d.extend(k.morph.dispatches(ctx, &plans.opening, "speckle opening", &r));
+            d.extend(
+                k.morph
+                    .dispatches(ctx, &plans.opening, "speckle opening", &r),
+            );
         }
         d.push(k.moments.pass(ctx, dims, &params, &mask, &results));
         let [p0, p1, p2] = pads;

@@ -147,7 +147,8 @@ pub fn frame_moments(mask: &GrayImage) -> RawMoments {
     let mut total = [[0u32; 4]; COUNT];
     for ty in 0..dims.tiles_y {
         for gx in 0..dims.tiles_x.div_ceil(GROUP_TILES) {
-            let sums: Vec<[u32; COUNT]> = (gx * GROUP_TILES..((gx + 1) * GROUP_TILES).min(dims.tiles_x))
+            let sums: Vec<[u32; COUNT]> = (gx * GROUP_TILES
+                ..((gx + 1) * GROUP_TILES).min(dims.tiles_x))
                 .map(|tx| tile_sums(mask, tx, ty))
                 .collect();
             for (t, m) in total.iter_mut().zip(moments_group(&sums, gx, ty)) {

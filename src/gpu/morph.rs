@@ -26,6 +26,14 @@ pub const GROUP_RUNS: (u32, u32) = (4, 64);
 /// `morph.wgsl`).
 pub const RUN: u32 = 8;
 
+/// Offsets one `combine` pass takes at most (`off` of `Step`).
+pub const MAX_OFFSETS: usize = 16;
+
+/// Offsets per pass the extractor merges the chain's passes up to: on lavapipe a pass costs
+/// far more than the reads it adds (at r = 10: 5 passes reading 43 offsets instead of 17 passes
+/// of 20). 1 gives the decomposition's passes one for one.
+pub const MERGE: usize = MAX_OFFSETS;
+
 /// An entry point of `morph.wgsl`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Entry {
@@ -112,69 +120,112 @@ pub struct Chain {
 }
 
 impl Chain {
-    /// The chain of a disk given as `shift + factors[0] (+) factors[1] (+) ...`.
+    /// The chain of a disk given as `shift + factors[0] (+) factors[1] (+) ...`, with at most
+    /// `merge` offsets per pass.
     ///
     /// A square `[-h, h]^2` is done uncentred, as the row and column lines `[0, 2h]` from
     /// doubling offsets (1, 2, 4, ..., then the rest), which moves its centre to `(h, h)`; its
-    /// tips are one more pass reading the factor's input; a pair is one pass.
-    pub fn new(factors: &[Factor], shift: (i32, i32)) -> Self {
-        let mut steps = Vec::new();
-        let mut cur: u8 = 0;
+    /// tips are one more pass reading the factor's input; a pair is one pass. With `merge > 1`,
+    /// consecutive sums are merged into one pass over the sum of their point sets while it has
+    /// at most `merge` points besides the origin (e.g. the doubling steps of a line into one
+    /// pass over the line): fewer passes, each reading more.
+    pub fn new(factors: &[Factor], shift: (i32, i32), merge: usize) -> Self {
+        // Logical passes: a sum over a point set (containing 0) of the current value, or the
+        // tips of a square: max(current, the factor's input at the offsets).
+        enum Pass {
+            Sum(Vec<(i32, i32)>),
+            Tips(Vec<(i32, i32)>),
+        }
+        let mut passes: Vec<(Pass, bool)> = Vec::new(); // (pass, its input is kept for tips)
         let (mut lo, mut hi, mut centre) = ((0i32, 0i32), (0i32, 0i32), (0i32, 0i32));
-        let others = |a: u8| [(a + 1) % 3, (a + 2) % 3];
         for f in factors {
             match f {
+                Factor::SquareTips { half: 0, tip } => {
+                    // The 5-point cross: a plain sum.
+                    let t = *tip as i32;
+                    passes.push((
+                        Pass::Sum(vec![(0, 0), (t, 0), (-t, 0), (0, t), (0, -t)]),
+                        false,
+                    ));
+                    lo = (lo.0 - t, lo.1 - t);
+                    hi = (hi.0 + t, hi.1 + t);
+                }
                 Factor::SquareTips { half, tip } => {
                     let (h, t) = (*half as i32, (*tip).max(*half) as i32);
-                    let a = cur;
-                    let [b1, b2] = others(a);
-                    let mut s = a;
-                    let mut next = b1;
+                    let mut first = true;
                     for axis in 0..2 {
                         let mut len = 1;
                         while len < 2 * h + 1 {
                             let d = len.min(2 * h + 1 - len);
                             let off = if axis == 0 { (d, 0) } else { (0, d) };
-                            steps.push(ChainStep {
-                                src: s,
-                                sq: s,
-                                dst: next,
-                                offsets: vec![off],
-                            });
-                            s = next;
-                            next = if s == b1 { b2 } else { b1 };
+                            passes.push((Pass::Sum(vec![(0, 0), off]), first && t > h));
+                            first = false;
                             len += d;
                         }
                     }
                     if t > h {
-                        let dst = if s == a { b1 } else { 3 - a - s };
-                        steps.push(ChainStep {
-                            src: a,
-                            sq: s,
-                            dst,
-                            offsets: vec![(h + t, h), (h - t, h), (h, h + t), (h, h - t)],
-                        });
-                        cur = dst;
-                    } else {
-                        cur = s;
+                        let tips = vec![(h + t, h), (h - t, h), (h, h + t), (h, h - t)];
+                        passes.push((Pass::Tips(tips), first));
                     }
                     centre = (centre.0 + h, centre.1 + h);
                     lo = (lo.0 + h - t, lo.1 + h - t);
                     hi = (hi.0 + h + t, hi.1 + h + t);
                 }
                 Factor::Pair { dx, dy } => {
-                    let dst = others(cur)[0];
-                    steps.push(ChainStep {
-                        src: cur,
-                        sq: cur,
-                        dst,
-                        offsets: vec![(*dx, *dy)],
-                    });
-                    cur = dst;
+                    passes.push((Pass::Sum(vec![(0, 0), (*dx, *dy)]), false));
                     lo = (lo.0 + (*dx).min(0), lo.1 + (*dy).min(0));
                     hi = (hi.0 + (*dx).max(0), hi.1 + (*dy).max(0));
                 }
             }
+        }
+        // Merge consecutive sums, never across a value that a later tips pass reads.
+        let mut merged: Vec<(Pass, bool)> = Vec::new();
+        for (p, keep) in passes {
+            if let (Pass::Sum(b), Some((Pass::Sum(a), _))) = (&p, merged.last_mut())
+                && !keep
+            {
+                let mut sum: Vec<(i32, i32)> = a
+                    .iter()
+                    .flat_map(|&(ax, ay)| b.iter().map(move |&(bx, by)| (ax + bx, ay + by)))
+                    .collect();
+                sum.sort_unstable();
+                sum.dedup();
+                if sum.len() <= merge + 1 {
+                    *a = sum;
+                    continue;
+                }
+            }
+            merged.push((p, keep));
+        }
+        // Pads: the current value, the input kept for a tips pass, and the one written.
+        let mut steps = Vec::new();
+        let mut cur: u8 = 0;
+        let mut kept: Option<u8> = None;
+        for (p, keep) in merged {
+            if keep {
+                kept = Some(cur);
+            }
+            let dst = (0..3u8)
+                .find(|&b| b != cur && Some(b) != kept)
+                .expect("three pads");
+            match p {
+                Pass::Sum(points) => steps.push(ChainStep {
+                    src: cur,
+                    sq: cur,
+                    dst,
+                    offsets: points.into_iter().filter(|&o| o != (0, 0)).collect(),
+                }),
+                Pass::Tips(offsets) => {
+                    let a = kept.take().expect("a tips pass follows its square's input");
+                    steps.push(ChainStep {
+                        src: a,
+                        sq: cur,
+                        dst,
+                        offsets,
+                    });
+                }
+            }
+            cur = dst;
         }
         let read = (shift.0 - centre.0, shift.1 - centre.1);
         let m = |v: i32| v.max(0) as u32;
@@ -222,14 +273,15 @@ pub enum Scheme {
 }
 
 impl Scheme {
-    /// The scheme for disk(`r`) on a `width` x `height` frame.
-    pub fn new(r: u32, width: u32, height: u32) -> Self {
+    /// The scheme for disk(`r`) on a `width` x `height` frame, at most `merge` offsets per
+    /// pass of a chain ([`MERGE`] in the extractor).
+    pub fn new(r: u32, width: u32, height: u32, merge: usize) -> Self {
         let r = effective_radius(r, width, height);
         if r == 0 {
             return Scheme::Identity;
         }
         match disk_decomposition(r) {
-            Some(d) => Scheme::Chain(Chain::new(&d.factors, d.shift)),
+            Some(d) => Scheme::Chain(Chain::new(&d.factors, d.shift, merge)),
             None => {
                 let widest = (2 * r + 1).min(width);
                 Scheme::Chords {
@@ -335,10 +387,14 @@ impl Region {
 }
 
 fn step(dims: &FrameDims, dst: Region, src: Region, offsets: &[(i32, i32)], inv: u32) -> Step {
-    let mut off = [0i32; 8];
+    assert!(
+        offsets.len() <= MAX_OFFSETS,
+        "at most {MAX_OFFSETS} offsets per pass"
+    );
+    let mut off = [[0i32; 4]; MAX_OFFSETS / 2];
     for (k, &(x, y)) in offsets.iter().enumerate() {
-        off[2 * k] = x;
-        off[2 * k + 1] = y;
+        off[k / 2][2 * (k % 2)] = x;
+        off[k / 2][2 * (k % 2) + 1] = y;
     }
     Step {
         width: dims.width,
@@ -496,10 +552,11 @@ pub struct Plans {
 }
 
 impl Plans {
-    /// The programs for radii `r` (closing) and `rs` (opening) on frames of `dims`.
-    pub fn new(r: u32, rs: u32, dims: &FrameDims) -> Self {
-        let close = Scheme::new(r, dims.width, dims.height);
-        let open = Scheme::new(rs, dims.width, dims.height);
+    /// The programs for radii `r` (closing) and `rs` (opening) on frames of `dims`, at most
+    /// `merge` offsets per chain pass.
+    pub fn new(r: u32, rs: u32, dims: &FrameDims, merge: usize) -> Self {
+        let close = Scheme::new(r, dims.width, dims.height, merge);
+        let open = Scheme::new(rs, dims.width, dims.height, merge);
         let chains = [&close, &open].into_iter().filter_map(|s| match s {
             Scheme::Chain(c) => Some(c),
             _ => None,
@@ -633,7 +690,12 @@ pub mod twin {
     }
 
     fn offset(s: &Step, k: usize) -> (i32, i32) {
-        (s.off[2 * k], s.off[2 * k + 1])
+        let o = s.off[k / 2];
+        if k % 2 == 0 {
+            (o[0], o[1])
+        } else {
+            (o[2], o[3])
+        }
     }
 
     /// `combine` for frame 0.
@@ -664,8 +726,8 @@ pub mod twin {
                         src,
                         s.src_base,
                         s.src_stride,
-                        s.src_x0 as i32 + px + s.off[0],
-                        s.src_y0 as i32 + py + s.off[1],
+                        s.src_x0 as i32 + px + s.off[0][0],
+                        s.src_y0 as i32 + py + s.off[0][1],
                     );
                     v ^= s.inv * 0x0101_0101;
                     let valid = s.width - px as u32;
@@ -684,9 +746,13 @@ pub mod twin {
             for cw in 0..s.cols {
                 let row = (s.src_base + r * s.src_stride) as usize;
                 let a = levels[row + cw as usize];
-                let x = 4 * cw + s.off[0] as u32;
+                let x = 4 * cw + s.off[0][0] as u32;
                 let (wi, sh) = (x / 4, (x % 4) * 8);
-                let lo = if wi < s.cols { levels[row + wi as usize] } else { 0 };
+                let lo = if wi < s.cols {
+                    levels[row + wi as usize]
+                } else {
+                    0
+                };
                 let hi = if wi + 1 < s.cols {
                     levels[row + wi as usize + 1]
                 } else {
@@ -726,9 +792,11 @@ pub mod twin {
                         let e = (x + hw).min(w - 1);
                         let k = ((e - a + 1) as u32).ilog2();
                         let yy = (y as i32 + dy) as u32;
-                        acc = acc
-                            .max(pixel(k, yy, a as u32))
-                            .max(pixel(k, yy, (e + 1 - (1 << k)) as u32));
+                        acc = acc.max(pixel(k, yy, a as u32)).max(pixel(
+                            k,
+                            yy,
+                            (e + 1 - (1 << k)) as u32,
+                        ));
                     }
                     word |= (acc ^ s.inv) << (8 * b);
                 }
@@ -830,7 +898,10 @@ mod tests {
     fn max4_is_the_bytewise_maximum() {
         for a in 0..=255u32 {
             for b in 0..=255u32 {
-                let (x, y) = (a | (b << 8) | (a << 16) | (255 << 24), b | (a << 8) | (b << 24));
+                let (x, y) = (
+                    a | (b << 8) | (a << 16) | (255 << 24),
+                    b | (a << 8) | (b << 24),
+                );
                 let want = a.max(b) | (a.max(b) << 8) | (a << 16) | (255 << 24);
                 assert_eq!(twin::max4(x, y), want, "{a} {b}");
             }
@@ -851,18 +922,20 @@ mod tests {
                 image::Luma([if rng.gen_bool(0.6) { 255 } else { 0 }])
             });
             let dims = FrameDims::new(w, h);
-            let plans = Plans::new(r, r, &dims);
-            let words = pad_words(&plans);
-            assert_eq!(
-                twin::run(&plans.closing, words, &img),
-                close(&img, r),
-                "closing r = {r}, {w}x{h}"
-            );
-            assert_eq!(
-                twin::run(&plans.opening, words, &mask),
-                open_mask(&mask, r),
-                "opening r = {r}, {w}x{h}"
-            );
+            for merge in [1, MERGE] {
+                let plans = Plans::new(r, r, &dims, merge);
+                let words = pad_words(&plans);
+                assert_eq!(
+                    twin::run(&plans.closing, words, &img),
+                    close(&img, r),
+                    "closing r = {r}, {w}x{h}, merge {merge}"
+                );
+                assert_eq!(
+                    twin::run(&plans.opening, words, &mask),
+                    open_mask(&mask, r),
+                    "opening r = {r}, {w}x{h}, merge {merge}"
+                );
+            }
         }
     }
 
@@ -874,7 +947,7 @@ mod tests {
             let img = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.r#gen()]));
             let dims = FrameDims::new(w, h);
             let want = close(&img, 10);
-            let plans = Plans::new(10, 2, &dims);
+            let plans = Plans::new(10, 2, &dims, MERGE);
             assert_eq!(twin::run(&plans.closing, pad_words(&plans), &img), want);
             let r = effective_radius(10, w, h);
             let chords = Program::new(
@@ -890,12 +963,18 @@ mod tests {
         }
     }
 
-    /// At r = 10 the chain does the note's 20 operations per pixel.
+    /// At r = 10 the unmerged chain does the decomposition's 20 operations per pixel in 17
+    /// passes (8 line steps, the tips, 8 pairs); merged, 5 passes (row line, column line, tips,
+    /// two groups of pairs).
     #[test]
-    fn radius_10_chain_costs_20_operations() {
-        let Scheme::Chain(c) = Scheme::new(10, 640, 480) else {
+    fn radius_10_chain_costs() {
+        let Scheme::Chain(c) = Scheme::new(10, 640, 480, 1) else {
             panic!("r = 10 has a decomposition");
         };
-        assert_eq!(c.ops_per_pixel(), 20);
+        assert_eq!((c.steps.len(), c.ops_per_pixel()), (17, 20));
+        let Scheme::Chain(c) = Scheme::new(10, 640, 480, MERGE) else {
+            panic!("r = 10 has a decomposition");
+        };
+        assert_eq!((c.steps.len(), c.ops_per_pixel()), (5, 43));
     }
 }

@@ -121,17 +121,17 @@ pub struct Step {
     pub src_x0: u32,
     /// Source: row of the image's first row in the region.
     pub src_y0: u32,
-    /// `combine`: offsets used (1 to 4); `chords`: the disk radius.
+    /// `combine`: offsets used (1 to 16); `chords`: the disk radius.
     pub count: u32,
     /// `transfer`, `chords`: 0, or 0xff to invert every pixel (erosion as inverted dilation).
     pub inv: u32,
-    /// Offsets `(x, y)` in pixels of the reads.
-    pub off: [i32; 8],
+    /// Offsets `(x, y)` in pixels of the reads, two per entry: `(x0, y0, x1, y1)`.
+    pub off: [[i32; 4]; 8],
 }
 
 impl Step {
-    /// Field names in declaration order, as `morph.wgsl` spells them (`off` as 8 scalars).
-    pub const FIELDS: [&'static str; 24] = [
+    /// Field names in declaration order, as `morph.wgsl` spells them.
+    pub const FIELDS: [&'static str; 17] = [
         "width",
         "height",
         "cols",
@@ -148,14 +148,7 @@ impl Step {
         "src_y0",
         "count",
         "inv",
-        "ox0",
-        "oy0",
-        "ox1",
-        "oy1",
-        "ox2",
-        "oy2",
-        "ox3",
-        "oy3",
+        "off",
     ];
 }
 
@@ -167,7 +160,7 @@ mod tests {
     fn params_and_step_are_packed_words() {
         // WGSL lays out u32/i32 members at offsets 0, 4, ... with no padding.
         assert_eq!(std::mem::size_of::<Params>(), 4 * Params::FIELDS.len());
-        assert_eq!(std::mem::size_of::<Step>(), 4 * Step::FIELDS.len());
+        assert_eq!(std::mem::size_of::<Step>(), 4 * 16 + 4 * 32);
         assert_eq!(std::mem::align_of::<Params>(), 4);
         assert_eq!(RESULT_WORDS, 116);
     }

@@ -112,7 +112,10 @@ mod tests {
                 (rng.r#gen(), rng.r#gen())
             };
             let (lo, hi) = mul32(a, b);
-            assert_eq!(u64::from(lo) | (u64::from(hi) << 32), u64::from(a) * u64::from(b));
+            assert_eq!(
+                u64::from(lo) | (u64::from(hi) << 32),
+                u64::from(a) * u64::from(b)
+            );
             let x: u128 = rng.r#gen::<u128>() >> rng.gen_range(0..128);
             let y: u128 = rng.r#gen::<u128>() >> rng.gen_range(0..128);
             assert_eq!(to_u128(&add4(words(x), words(y))), x.wrapping_add(y));
