@@ -70,30 +70,45 @@ fn read_src(origin: u32, stride: u32, x: i32, y: i32) -> u32 {
     return (lo >> sh) | (src[wi + 1u] << (32u - sh));
 }
 
-// dst = max(sq, src at each of the `count` offsets), on regions of the same geometry.
+// dst = max(sq, src at each of the `count` offsets), on regions of the same geometry. A thread
+// takes RUN consecutive words of a row, offset by offset: an unaligned offset reads RUN + 1
+// words for the RUN results (each word read serves two neighbours). Reads past the region's
+// last word stay in the row's apron or are results that are not stored.
 @compute @workgroup_size(4, 64)
 fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = gid.y;
-    if r >= step.rows {
+    let cw0 = gid.x * RUN;
+    if r >= step.rows || cw0 >= step.cols {
         return;
     }
-    let end = min(step.cols, (gid.x + 1u) * RUN);
-    for (var cw = gid.x * RUN; cw < end; cw++) {
-        combine_word(gid.z, cw, r);
+    let row = gid.z * step.src_frame + step.src_base + r * step.src_stride;
+    var v: array<u32, RUN>;
+    for (var j = 0u; j < RUN; j++) {
+        v[j] = sq[row + cw0 + j];
     }
-}
-
-fn combine_word(z: u32, cw: u32, r: u32) {
-    let origin = z * step.src_frame + step.src_base;
-    let x = i32(4u * cw);
-    let y = i32(r);
-    var v = sq[origin + r * step.src_stride + cw];
     for (var i = 0u; i < step.count; i++) {
         let o = step.off[i / 2u];
         let d = select(o.xy, o.zw, (i & 1u) == 1u);
-        v = max4(v, read_src(origin, step.src_stride, x + d.x, y + d.y));
+        let x = i32(4u * cw0) + d.x;
+        let wi = u32(i32(row) + d.y * i32(step.src_stride) + (x >> 2u));
+        let sh = u32(x & 3) * 8u;
+        var lo = src[wi];
+        for (var j = 0u; j < RUN; j++) {
+            let hi = src[wi + j + 1u];
+            var w = lo;
+            if sh != 0u {
+                w = (lo >> sh) | (hi << (32u - sh));
+            }
+            v[j] = max4(v[j], w);
+            lo = hi;
+        }
     }
-    dst[z * step.dst_frame + step.dst_base + r * step.dst_stride + cw] = v;
+    let out = gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw0;
+    for (var j = 0u; j < RUN; j++) {
+        if cw0 + j < step.cols {
+            dst[out + j] = v[j];
+        }
+    }
 }
 
 // Writes every word of the destination region: the source image read at offset off[0].xy

@@ -190,19 +190,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut reports = Vec::new();
     for (w, h) in sizes {
         let frames: Vec<GrayImage> = (0..args.frames as u64).map(|s| frame(w, h, s)).collect();
+        let mut stages_cpu_ms = Vec::new();
         let (mut ex, adapter, stages_ms): (Box<dyn FeatureExtractor>, _, _) = match &gpu {
             Some(ctx) => {
                 let mut g = GpuExtractor::new(ctx.clone(), params, args.batch)?;
                 let st = g.stage_times(&frames[0], 5.min(args.frames).max(1))?;
+                stages_cpu_ms = st
+                    .iter()
+                    .filter_map(|s| Some((s.label.to_string(), ms(s.cpu?))))
+                    .collect();
                 let st = st
                     .into_iter()
-                    .map(|s| {
-                        let cpu = s.cpu.map(|c| format!(" (CPU {:.3} ms)", ms(c)));
-                        (
-                            format!("{}{}", s.label, cpu.unwrap_or_default()),
-                            ms(s.wall),
-                        )
-                    })
+                    .map(|s| (s.label.to_string(), ms(s.wall)))
                     .collect();
                 (Box::new(g), Some(ctx.describe()), st)
             }

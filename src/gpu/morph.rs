@@ -698,18 +698,39 @@ pub mod twin {
         }
     }
 
-    /// `combine` for frame 0.
+    /// `combine` for frame 0: runs of [`RUN`](super::RUN) words, offset by offset.
     pub fn combine(s: &Step, src: &[u32], sq: &[u32], dst: &mut [u32]) {
+        let run = super::RUN;
+        // The shader's reads past the region (results not stored) may leave the buffer, where
+        // wgpu clamps them; here they read 0.
+        let at = |b: &[u32], i: u32| b.get(i as usize).copied().unwrap_or(0);
         for r in 0..s.rows {
-            for cw in 0..s.cols {
-                let origin = s.src_base;
-                let (x, y) = (4 * cw as i32, r as i32);
-                let mut v = sq[(origin + r * s.src_stride + cw) as usize];
-                for k in 0..s.count as usize {
-                    let (ox, oy) = offset(s, k);
-                    v = max4(v, read_src(src, origin, s.src_stride, x + ox, y + oy));
+            for cw0 in (0..s.cols).step_by(run as usize) {
+                let row = s.src_base + r * s.src_stride;
+                let mut v: Vec<u32> = (0..run).map(|j| at(sq, row + cw0 + j)).collect();
+                for i in 0..s.count as usize {
+                    let (ox, oy) = offset(s, i);
+                    let x = (4 * cw0) as i32 + ox;
+                    let wi = (row as i32 + oy * s.src_stride as i32 + (x >> 2)) as u32;
+                    let sh = (x & 3) as u32 * 8;
+                    let mut lo = at(src, wi);
+                    for vj in v.iter_mut().zip(0..) {
+                        let hi = at(src, wi + vj.1 + 1);
+                        let w = if sh != 0 {
+                            (lo >> sh) | (hi << (32 - sh))
+                        } else {
+                            lo
+                        };
+                        *vj.0 = max4(*vj.0, w);
+                        lo = hi;
+                    }
                 }
-                dst[(s.dst_base + r * s.dst_stride + cw) as usize] = v;
+                let out = s.dst_base + r * s.dst_stride + cw0;
+                for (j, &w) in (0..run).zip(&v) {
+                    if cw0 + j < s.cols {
+                        dst[(out + j) as usize] = w;
+                    }
+                }
             }
         }
     }
