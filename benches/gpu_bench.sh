@@ -1,21 +1,37 @@
 #!/usr/bin/env bash
-# Benchmarks the GPU front end on a machine with a real GPU and writes the numbers to
-# benches/gpu-<host>-<date>.json plus a short text summary; paste them into RESULTS.md.
+# One-shot benchmark of the GPU front end against the fast CPU path and, when a Python venv with
+# opencv-python-headless and numpy is given, OpenCV's equivalent pipeline on one core, all in
+# one run. Writes benches/gpu-<host>-<date>.json and .txt; paste the figures into RESULTS.md.
+#
 # Usage: benches/gpu_bench.sh [extra `ibvs bench` arguments]
+#   environment: VENV=<dir> (OpenCV comparison), FRAMES=256, BATCHES="1 8 32 128",
+#   WGPU_BACKEND=vulkan, WGPU_ADAPTER_NAME=<substring> (adapter choice), IBVS_BIN=<path>.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out="benches/gpu-$(hostname)-$(date +%Y%m%d-%H%M).json"
-cargo build --release --locked
-bin=target/release/ibvs
-command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv || true
-# Adapter selection: WGPU_BACKEND=vulkan and WGPU_ADAPTER_NAME=<substring> pick the device.
+FRAMES=${FRAMES:-256}
+BATCHES=${BATCHES:-"1 8 32 128"}
+stem="benches/gpu-$(hostname)-$(date +%Y%m%d-%H%M)"
+if [ -n "${IBVS_BIN:-}" ]; then bin=$IBVS_BIN; else
+  cargo build --release --locked --bin ibvs
+  bin=target/release/ibvs
+fi
 export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"
-# Single-frame latency and batched throughput at the three sizes; VGA with large batches too.
-"$bin" bench --backend gpu --size 640x480 --size 1920x1080 --size 4096x3072 \
-  --frames 200 --batch 16 --json "$@" >"$out"
-for b in 1 32 128; do
-  "$bin" bench --backend gpu --size 640x480 --frames 1024 --batch "$b" "$@"
-done
-# The CPU reference at VGA for comparison (slow: few frames).
-"$bin" bench --backend reference --size 640x480 --frames 5
-echo "JSON written to $out"
+{
+  date -u
+  uptime
+  command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv || true
+  # Per-stage times, single-frame latency and batched frames/s at three sizes, the fast CPU path
+  # beside each (same frames, same run).
+  "$bin" bench --backend gpu --size 640x480 --size 1920x1080 --size 4096x3072 \
+    --frames 64 --batch 16 --json "$@" >"$stem.json"
+  echo "JSON: $stem.json"
+  # VGA throughput across batch sizes.
+  for b in $BATCHES; do
+    "$bin" bench --backend gpu --size 640x480 --frames "$FRAMES" --batch "$b" "$@"
+  done
+  # OpenCV's pipeline on one core (and `ibvs stream --backend cpu`), same machine, same run.
+  if [ -n "${VENV:-}" ]; then
+    VENV="$VENV" IBVS_BIN="$bin" FRAMES=200 REPEATS=5 benches/opencv_compare.sh
+  fi
+  uptime
+} 2>&1 | tee "$stem.txt"

@@ -17,9 +17,9 @@ fn binarize(@builtin(global_invocation_id) gid: vec3<u32>) {
     if xw >= params.stride || y >= params.height {
         return;
     }
-    let k = gid.z * params.frame_words + y * params.stride + xw;
+    let k = (gid.z + params.first_frame) * params.frame_words + y * params.stride + xw;
     let e = src[k];
-    let threshold = results[gid.z * RESULT_WORDS + RESULT_THRESHOLD];
+    let threshold = results[(gid.z + params.first_frame) * RESULT_WORDS + RESULT_THRESHOLD];
     var word = 0u;
     for (var b = 0u; b < 4u; b++) {
         if 4u * xw + b < params.width {

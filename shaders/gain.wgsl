@@ -29,7 +29,7 @@ fn sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l
     }
     workgroupBarrier();
     let total = params.frame_words;
-    let frame = wid.z * params.frame_words;
+    let frame = (wid.z + params.first_frame) * params.frame_words;
     var s = 0u;
     for (var j = 0u; j < 4u; j++) {
         let k = wid.x * WORDS_PER_GROUP + j * 256u + lid;
@@ -40,7 +40,7 @@ fn sum(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) l
     atomicAdd(&group_sum, s);
     workgroupBarrier();
     if lid == 0u {
-        partials[wid.z * params.groups + wid.x] = atomicLoad(&group_sum);
+        partials[(wid.z + params.first_frame) * params.groups + wid.x] = atomicLoad(&group_sum);
     }
 }
 
@@ -83,7 +83,7 @@ var<workgroup> red_hi: array<u32, 256>;
 // is below 2^64.
 @compute @workgroup_size(256)
 fn build_table(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let z = wid.z;
+    let z = (wid.z + params.first_frame);
     var s = vec2<u32>(0u, 0u);
     for (var k = lid; k < params.groups; k += 256u) {
         s = add64(s, vec2<u32>(partials[z * params.groups + k], 0u));
@@ -126,10 +126,10 @@ fn apply(@builtin(global_invocation_id) gid: vec3<u32>) {
     if xw >= params.stride || y >= params.height {
         return;
     }
-    let k = gid.z * params.frame_words + y * params.stride + xw;
+    let k = (gid.z + params.first_frame) * params.frame_words + y * params.stride + xw;
     let i = src[k];
     let c = closed[k];
-    let t = gid.z * TABLE_LEN;
+    let t = (gid.z + params.first_frame) * TABLE_LEN;
     var word = 0u;
     for (var b = 0u; b < 4u; b++) {
         if 4u * xw + b < params.width {

@@ -15,7 +15,7 @@ fn histogram(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_in
     atomicStore(&local_hist[lid], 0u);
     workgroupBarrier();
     let total = params.frame_words;
-    let frame = wid.z * params.frame_words;
+    let frame = (wid.z + params.first_frame) * params.frame_words;
     for (var j = 0u; j < 4u; j++) {
         let k = wid.x * WORDS_PER_GROUP + j * 256u + lid;
         if k < total {
@@ -32,6 +32,6 @@ fn histogram(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_in
     workgroupBarrier();
     let c = atomicLoad(&local_hist[lid]);
     if c > 0u {
-        atomicAdd(&hist[wid.z * 256u + lid], c);
+        atomicAdd(&hist[(wid.z + params.first_frame) * 256u + lid], c);
     }
 }

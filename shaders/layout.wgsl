@@ -15,7 +15,7 @@ fn unpack(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     // Frame z's bytes start at word z * ceil(width * height / 4) of the upload.
-    let raw_base = gid.z * ((params.width * params.height + 3u) / 4u);
+    let raw_base = (gid.z + params.first_frame) * ((params.width * params.height + 3u) / 4u);
     var word = 0u;
     for (var b = 0u; b < 4u; b++) {
         let x = 4u * xw + b;
@@ -25,5 +25,5 @@ fn unpack(@builtin(global_invocation_id) gid: vec3<u32>) {
             word |= ((raw[raw_base + j / 4u] >> (8u * (j % 4u))) & 0xffu) << (8u * b);
         }
     }
-    dst[gid.z * params.frame_words + y * params.stride + xw] = word;
+    dst[(gid.z + params.first_frame) * params.frame_words + y * params.stride + xw] = word;
 }

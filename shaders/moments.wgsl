@@ -68,7 +68,7 @@ fn atomic_add_wide(base: u32, v: array<u32, 4>) {
 @compute @workgroup_size(16, 16)
 fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let lin = lid.y * 16u + lid.x;
-    let z = wid.z;
+    let z = (wid.z + params.first_frame);
     atomicStore(&acc[lin], 0u);
     if lin + 256u < GROUP_TILES * MOMENT_COUNT {
         atomicStore(&acc[lin + 256u], 0u);

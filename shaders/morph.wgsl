@@ -35,6 +35,11 @@ struct Step {
     src_y0: u32,
     count: u32,
     inv: u32,
+    // Frame of the batch that workgroup layer 0 computes (the others follow).
+    frame: u32,
+    pad_a: u32,
+    pad_b: u32,
+    pad_c: u32,
     // Offsets (x, y) in pixels, two per entry: (x0, y0, x1, y1).
     off: array<vec4<i32>, 8>,
 }
@@ -81,7 +86,7 @@ fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
     if r >= step.rows || cw0 >= step.cols {
         return;
     }
-    let row = gid.z * step.src_frame + step.src_base + r * step.src_stride;
+    let row = (gid.z + step.frame) * step.src_frame + step.src_base + r * step.src_stride;
     var v: array<u32, RUN>;
     for (var j = 0u; j < RUN; j++) {
         v[j] = sq[row + cw0 + j];
@@ -103,7 +108,7 @@ fn combine(@builtin(global_invocation_id) gid: vec3<u32>) {
             lo = hi;
         }
     }
-    let out = gid.z * step.dst_frame + step.dst_base + r * step.dst_stride + cw0;
+    let out = (gid.z + step.frame) * step.dst_frame + step.dst_base + r * step.dst_stride + cw0;
     for (var j = 0u; j < RUN; j++) {
         if cw0 + j < step.cols {
             dst[out + j] = v[j];
@@ -122,7 +127,7 @@ fn transfer(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let end = min(step.cols, (gid.x + 1u) * RUN);
     for (var cw = gid.x * RUN; cw < end; cw++) {
-        transfer_word(gid.z, cw, r);
+        transfer_word((gid.z + step.frame), cw, r);
     }
 }
 
@@ -152,7 +157,7 @@ fn chord_level(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let end = min(step.cols, (gid.x + 1u) * RUN);
     for (var cw = gid.x * RUN; cw < end; cw++) {
-        chord_level_word(gid.z, cw, r);
+        chord_level_word((gid.z + step.frame), cw, r);
     }
 }
 
@@ -192,7 +197,7 @@ fn chords(@builtin(global_invocation_id) gid: vec3<u32>) {
     if cw >= step.cols || y >= step.rows {
         return;
     }
-    let frame = gid.z * step.src_frame;
+    let frame = (gid.z + step.frame) * step.src_frame;
     let r = i32(step.count);
     let h = i32(step.height);
     let w = i32(step.width);
@@ -215,5 +220,5 @@ fn chords(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         word |= (acc ^ step.inv) << (8u * b);
     }
-    dst[gid.z * step.dst_frame + step.dst_base + y * step.dst_stride + cw] = word;
+    dst[(gid.z + step.frame) * step.dst_frame + step.dst_base + y * step.dst_stride + cw] = word;
 }

@@ -9,6 +9,7 @@
 // |S_T n0 - N s0| < 2^72 (3 words), num < 2^144 (6 words), den < 2^64 (2 words) and the
 // cross products < 2^208 (8 words).
 
+@group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> hist: array<u32>;
 @group(0) @binding(2) var<storage, read_write> results: array<u32>;
 
@@ -99,7 +100,7 @@ fn beats(a: u32, b: u32) -> bool {
 
 @compute @workgroup_size(256)
 fn otsu(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) t: u32) {
-    let z = wid.z;
+    let z = wid.z + params.first_frame;
     let c = hist[z * 256u + t];
     if t == 0u {
         atomicStore(&occupied, 0u);

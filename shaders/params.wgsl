@@ -17,6 +17,8 @@ struct Params {
     // Moment tiles (MOMENT_TILE pixels square) per row and per column.
     tiles_x: u32,
     tiles_y: u32,
+    // Frame of the batch that workgroup layer 0 computes: frame = first_frame + z.
+    first_frame: u32,
 }
 
 // Words handled by one workgroup of the sum and histogram passes.

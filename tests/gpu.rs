@@ -251,8 +251,8 @@ fn a_large_frame_matches() {
     assert_same(&ctx, params(4, 2, false), &frame, "2048x2048");
 }
 
-/// Batched submission (two sets of slots, mixed sizes, errors in between) gives each frame the
-/// reference's result, in order.
+/// Batched submission (one per batch, two sets of buffers, mixed sizes, errors in between)
+/// gives each frame the reference's result, in order.
 #[test]
 fn batches_match_frame_by_frame() {
     let Some(ctx) = gpu() else { return };
@@ -271,16 +271,22 @@ fn batches_match_frame_by_frame() {
     frames.insert(5, GrayImage::new(0, 0));
     frames.push(scene(31, 9, 3, Disturbance::Speckles));
     frames.push(scene(96, 64, 4, Disturbance::Occlusion));
-    let mut gpu = GpuExtractor::new(ctx, p, 3).expect("GPU extractor");
-    let got = gpu.extract_batch(&frames);
     let mut cpu = ReferenceExtractor { params: p };
-    assert_eq!(got.len(), frames.len());
-    for (i, (f, g)) in frames.iter().zip(&got).enumerate() {
-        assert_eq!(&cpu.extract(f), g, "frame {i}");
+    let want: Vec<_> = frames.iter().map(|f| cpu.extract(f)).collect();
+    assert_eq!(want[3], Err(VisionError::AllBlack));
+    // Both ways of running a batch: one dispatch per pass for all frames, or frame by frame.
+    for layered in [true, false] {
+        let mut gpu = GpuExtractor::new(ctx.clone(), p, 3)
+            .expect("GPU extractor")
+            .with_layered(layered);
+        let got = gpu.extract_batch(&frames);
+        assert_eq!(got.len(), frames.len());
+        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
+            assert_eq!(w, g, "frame {i}, layered {layered}");
+        }
+        // Reusing the same buffers for a second pass gives the same results again.
+        assert_eq!(gpu.extract_batch(&frames), got, "layered {layered}");
     }
-    assert_eq!(got[3], Err(VisionError::AllBlack));
-    // Reusing the same buffers for a second pass gives the same results again.
-    assert_eq!(gpu.extract_batch(&frames), got);
 }
 
 #[test]

@@ -37,6 +37,7 @@ pub struct GpuExtractor {
     dims: Option<FrameDims>,
     sets: Vec<BatchSlots>,
     next: usize,
+    layered: bool,
 }
 
 /// A submitted batch whose records are not read yet.
@@ -173,6 +174,7 @@ impl GpuExtractor {
         }
         // Compile now, so the first frame does not pay for it.
         ctx.kernels();
+        let layered = ctx.info().device_type != wgpu::DeviceType::Cpu;
         Ok(Self {
             ctx,
             params,
@@ -180,7 +182,18 @@ impl GpuExtractor {
             dims: None,
             sets: Vec::new(),
             next: 0,
+            layered,
         })
+    }
+
+    /// Whether each dispatch takes every frame of a batch (one workgroup layer per frame: the
+    /// default on hardware GPUs) or each frame has its own dispatches, frame after frame (the
+    /// default on a software adapter, whose CPU caches then hold one frame's images).
+    pub fn with_layered(mut self, layered: bool) -> Self {
+        self.layered = layered;
+        self.dims = None;
+        self.sets.clear();
+        self
     }
 
     /// The device this front end runs on.
@@ -209,7 +222,7 @@ impl GpuExtractor {
         dims.check(self.ctx.limits(), &plans, batch)
             .map_err(backend)?;
         self.sets = (0..2)
-            .map(|_| BatchSlots::new(&self.ctx, &dims, &plans, &self.params, batch))
+            .map(|_| BatchSlots::new(&self.ctx, &dims, &plans, &self.params, batch, self.layered))
             .collect();
         self.dims = Some(dims);
         self.next = 0;
@@ -550,14 +563,15 @@ impl GpuExtractor {
             ctx.queue.submit([]);
             wait_all()
         })?);
+        let list = slots.first_frame_dispatches();
         let mut k = 0;
-        while k < slots.dispatches.len() {
-            let label = slots.dispatches[k].label;
+        while k < list.len() {
+            let label = list[k].label;
             let mut e = k;
-            while e < slots.dispatches.len() && slots.dispatches[e].label == label {
+            while e < list.len() && list[e].label == label {
                 e += 1;
             }
-            let group = &slots.dispatches[k..e];
+            let group = &list[k..e];
             out.push(median(label, &mut || {
                 let mut enc = ctx.device.create_command_encoder(&Default::default());
                 {

@@ -126,6 +126,7 @@ impl FrameDims {
             groups: self.groups,
             tiles_x: self.tiles_x,
             tiles_y: self.tiles_y,
+            first_frame: 0,
         }
     }
 
@@ -221,20 +222,25 @@ pub struct BatchSlots {
     pub results: wgpu::Buffer,
     /// Readback of the result records.
     pub readback: wgpu::Buffer,
-    /// Every dispatch of the front end, in order.
-    pub dispatches: Vec<Dispatch>,
+    /// Every dispatch of the front end, in order: one list for all frames (layered), or one
+    /// per frame.
+    lists: Vec<Vec<Dispatch>>,
     /// The buffers alive only for the dispatches' bindings (pads, tables, uniforms).
     _keep: Vec<wgpu::Buffer>,
 }
 
 impl BatchSlots {
-    /// Creates the buffers and records the dispatches for `batch` frames of `dims`.
+    /// Creates the buffers and records the dispatches for `batch` frames of `dims`: `layered`,
+    /// each dispatch takes every frame of the batch (one workgroup layer per frame), else each
+    /// frame has its own dispatches, run frame after frame (which keeps one frame's images in a
+    /// CPU's caches, for a software adapter).
     pub fn new(
         ctx: &GpuContext,
         dims: &FrameDims,
         plans: &Plans,
         vp: &crate::vision::Params,
         batch: u32,
+        layered: bool,
     ) -> Self {
         use wgpu::BufferUsages as U;
         let device = &ctx.device;
@@ -270,13 +276,6 @@ impl BatchSlots {
             U::STORAGE | U::COPY_SRC | U::COPY_DST,
         );
         let readback = buf("readback", record * b, U::MAP_READ | U::COPY_DST);
-        let params = buf(
-            "params",
-            std::mem::size_of::<Params>() as u64,
-            U::UNIFORM | U::COPY_DST,
-        );
-        ctx.queue
-            .write_buffer(&params, 0, bytemuck::bytes_of(&dims.params(vp.polarity)));
         let half = |p: &super::morph::Program| {
             let b = buf(
                 "half widths",
@@ -291,49 +290,76 @@ impl BatchSlots {
         let half_open = half(&plans.opening);
 
         let k = ctx.kernels();
-        let mut d = Vec::new();
-        if let Some(raw) = &raw {
-            d.push(
-                k.layout
-                    .unpack(ctx, dims, &params, raw, &input)
-                    .named("unpack"),
-            );
-        }
-        {
-            let r = |buf: Buf| match buf {
-                Buf::Input => &input,
-                Buf::Output => &closed,
-                Buf::Tmp => &tmp,
-                Buf::Pad(i) => &pads[usize::from(i)],
-                Buf::Levels => &levels,
-                Buf::Half => &half_close,
-            };
-            d.extend(k.morph.dispatches(ctx, &plans.closing, "closing", &r));
-        }
-        d.extend(k.gain.passes(
-            ctx, dims, &params, &input, &closed, &partials, &table, &enhanced, &results,
-        ));
-        d.push(k.histogram.pass(ctx, dims, &params, &enhanced, &hist));
-        d.push(k.otsu.pass(ctx, &hist, &results));
-        d.push(
-            k.binarize
-                .pass(ctx, dims, &params, &enhanced, &binary, &results),
-        );
-        {
-            let r = |buf: Buf| match buf {
-                Buf::Input => &binary,
-                Buf::Output => &mask,
-                Buf::Tmp => &tmp,
-                Buf::Pad(i) => &pads[usize::from(i)],
-                Buf::Levels => &levels,
-                Buf::Half => &half_open,
-            };
-            d.extend(
-                k.morph
-                    .dispatches(ctx, &plans.opening, "speckle opening", &r),
-            );
-        }
-        d.push(k.moments.pass(ctx, dims, &params, &mask, &results));
+        let mut uniforms = Vec::new();
+        // One list of dispatches for all frames (workgroup layer z = frame z), or one per frame.
+        let firsts: Vec<u32> = if layered {
+            vec![0]
+        } else {
+            (0..batch).collect()
+        };
+        let lists = firsts
+            .into_iter()
+            .map(|first| {
+                let params = buf(
+                    "params",
+                    std::mem::size_of::<Params>() as u64,
+                    U::UNIFORM | U::COPY_DST,
+                );
+                let p = Params {
+                    first_frame: first,
+                    ..dims.params(vp.polarity)
+                };
+                ctx.queue.write_buffer(&params, 0, bytemuck::bytes_of(&p));
+                let mut d = Vec::new();
+                if let Some(raw) = &raw {
+                    d.push(
+                        k.layout
+                            .unpack(ctx, dims, &params, raw, &input)
+                            .named("unpack"),
+                    );
+                }
+                {
+                    let r = |buf: Buf| match buf {
+                        Buf::Input => &input,
+                        Buf::Output => &closed,
+                        Buf::Tmp => &tmp,
+                        Buf::Pad(i) => &pads[usize::from(i)],
+                        Buf::Levels => &levels,
+                        Buf::Half => &half_close,
+                    };
+                    d.extend(
+                        k.morph
+                            .dispatches(ctx, &plans.closing, "closing", first, &r),
+                    );
+                }
+                d.extend(k.gain.passes(
+                    ctx, dims, &params, &input, &closed, &partials, &table, &enhanced, &results,
+                ));
+                d.push(k.histogram.pass(ctx, dims, &params, &enhanced, &hist));
+                d.push(k.otsu.pass(ctx, &params, &hist, &results));
+                d.push(
+                    k.binarize
+                        .pass(ctx, dims, &params, &enhanced, &binary, &results),
+                );
+                {
+                    let r = |buf: Buf| match buf {
+                        Buf::Input => &binary,
+                        Buf::Output => &mask,
+                        Buf::Tmp => &tmp,
+                        Buf::Pad(i) => &pads[usize::from(i)],
+                        Buf::Levels => &levels,
+                        Buf::Half => &half_open,
+                    };
+                    d.extend(
+                        k.morph
+                            .dispatches(ctx, &plans.opening, "speckle opening", first, &r),
+                    );
+                }
+                d.push(k.moments.pass(ctx, dims, &params, &mask, &results));
+                uniforms.push(params);
+                d
+            })
+            .collect();
         let [p0, p1, p2] = pads;
         Self {
             batch,
@@ -346,11 +372,19 @@ impl BatchSlots {
             hist,
             results,
             readback,
-            dispatches: d,
-            _keep: vec![
-                tmp, p0, p1, p2, levels, partials, table, params, half_close, half_open,
-            ],
+            lists,
+            _keep: [
+                tmp, p0, p1, p2, levels, partials, table, half_close, half_open,
+            ]
+            .into_iter()
+            .chain(uniforms)
+            .collect(),
         }
+    }
+
+    /// The dispatches that compute frame 0 (with one frame per dispatch).
+    pub fn first_frame_dispatches(&self) -> &[Dispatch] {
+        &self.lists[0]
     }
 
     /// Queues the upload of frame `z` of the batch (a frame of this size, rows back to back).
@@ -387,8 +421,16 @@ impl BatchSlots {
         enc.clear_buffer(&self.results, 0, Some(record * u64::from(frames)));
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            for d in &self.dispatches {
-                d.record(&mut pass, frames);
+            if self.lists.len() == 1 {
+                for d in &self.lists[0] {
+                    d.record(&mut pass, frames);
+                }
+            } else {
+                for list in &self.lists[..frames as usize] {
+                    for d in list {
+                        d.record(&mut pass, 1);
+                    }
+                }
             }
         }
         enc.copy_buffer_to_buffer(

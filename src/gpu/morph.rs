@@ -413,6 +413,8 @@ fn step(dims: &FrameDims, dst: Region, src: Region, offsets: &[(i32, i32)], inv:
         src_y0: src.y0,
         count: offsets.len() as u32,
         inv,
+        frame: 0,
+        pad: [0; 3],
         off,
     }
 }
@@ -605,12 +607,14 @@ impl Morph {
         }
     }
 
-    /// The dispatches of a program: one uniform buffer per pass, made here once.
+    /// The dispatches of a program whose workgroup layer 0 computes frame `frame` of the
+    /// batch: one uniform buffer per pass, made here once.
     pub fn dispatches(
         &self,
         ctx: &GpuContext,
         program: &Program,
         label: &'static str,
+        frame: u32,
         buffer: &Resolve<'_>,
     ) -> Vec<super::frame::Dispatch> {
         use wgpu::util::DeviceExt;
@@ -622,7 +626,7 @@ impl Morph {
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                         label: Some("morph step"),
-                        contents: bytemuck::bytes_of(&op.step),
+                        contents: bytemuck::bytes_of(&Step { frame, ..op.step }),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
                 let (pipeline, entries): (_, Vec<(u32, &wgpu::Buffer)>) = match op.entry {

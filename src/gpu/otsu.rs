@@ -26,11 +26,17 @@ impl Otsu {
 
     /// One workgroup per frame: the threshold (or the error status) of each frame's histogram
     /// into its result record, which holds the frame's pixel sum already.
-    pub fn pass(&self, ctx: &GpuContext, hist: &wgpu::Buffer, results: &wgpu::Buffer) -> Dispatch {
+    pub fn pass(
+        &self,
+        ctx: &GpuContext,
+        params: &wgpu::Buffer,
+        hist: &wgpu::Buffer,
+        results: &wgpu::Buffer,
+    ) -> Dispatch {
         Dispatch {
             label: "otsu",
             pipeline: self.0.clone(),
-            bind_group: ctx.bind(&self.0, &[(1, hist), (2, results)]),
+            bind_group: ctx.bind(&self.0, &[(0, params), (1, hist), (2, results)]),
             groups: (1, 1),
         }
     }

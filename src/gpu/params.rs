@@ -24,11 +24,13 @@ pub struct Params {
     pub tiles_x: u32,
     /// Moment tiles per column.
     pub tiles_y: u32,
+    /// Frame of the batch that workgroup layer 0 computes (`first_frame + z`).
+    pub first_frame: u32,
 }
 
 impl Params {
     /// Field names in declaration order, as the shaders spell them.
-    pub const FIELDS: [&'static str; 8] = [
+    pub const FIELDS: [&'static str; 9] = [
         "width",
         "height",
         "stride",
@@ -37,6 +39,7 @@ impl Params {
         "groups",
         "tiles_x",
         "tiles_y",
+        "first_frame",
     ];
 }
 
@@ -125,13 +128,17 @@ pub struct Step {
     pub count: u32,
     /// `transfer`, `chords`: 0, or 0xff to invert every pixel (erosion as inverted dilation).
     pub inv: u32,
+    /// Frame of the batch that workgroup layer 0 computes (`frame + z`).
+    pub frame: u32,
+    /// Padding to the 16-byte alignment of `off`.
+    pub pad: [u32; 3],
     /// Offsets `(x, y)` in pixels of the reads, two per entry: `(x0, y0, x1, y1)`.
     pub off: [[i32; 4]; 8],
 }
 
 impl Step {
     /// Field names in declaration order, as `morph.wgsl` spells them.
-    pub const FIELDS: [&'static str; 17] = [
+    pub const FIELDS: [&'static str; 21] = [
         "width",
         "height",
         "cols",
@@ -148,6 +155,10 @@ impl Step {
         "src_y0",
         "count",
         "inv",
+        "frame",
+        "pad_a",
+        "pad_b",
+        "pad_c",
         "off",
     ];
 }
@@ -160,7 +171,7 @@ mod tests {
     fn params_and_step_are_packed_words() {
         // WGSL lays out u32/i32 members at offsets 0, 4, ... with no padding.
         assert_eq!(std::mem::size_of::<Params>(), 4 * Params::FIELDS.len());
-        assert_eq!(std::mem::size_of::<Step>(), 4 * 16 + 4 * 32);
+        assert_eq!(std::mem::size_of::<Step>(), 4 * 20 + 4 * 32);
         assert_eq!(std::mem::align_of::<Params>(), 4);
         assert_eq!(RESULT_WORDS, 116);
     }
