@@ -695,7 +695,7 @@ pub mod twin {
 
     fn offset(s: &Step, k: usize) -> (i32, i32) {
         let o = s.off[k / 2];
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             (o[0], o[1])
         } else {
             (o[2], o[3])
