@@ -21,7 +21,7 @@ struct Fill {
     ay: u32,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (width, height) = (640u32, 480u32);
     // The application's own device, opened with wgpu directly.
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
@@ -95,7 +95,7 @@ fn main() -> anyhow::Result<()> {
     let result = extractor
         .read_device_batch(batch)
         .pop()
-        .ok_or_else(|| anyhow::anyhow!("no result"))??;
+        .ok_or("no result")??;
     let m = &result.moments;
     println!(
         "threshold {}, pixel sum {}, area m00 = {}, centroid ({:.3}, {:.3})",
