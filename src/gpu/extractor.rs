@@ -96,6 +96,11 @@ fn backend(e: impl std::fmt::Display) -> VisionError {
     VisionError::Backend(crate::vision::BackendFailure::message(e.to_string()))
 }
 
+/// A GPU error kept whole as the frame error's source.
+fn gpu_failure(e: GpuError) -> VisionError {
+    VisionError::Backend(crate::vision::BackendFailure::new(e))
+}
+
 fn map_read(buffer: &wgpu::Buffer, size: u64) -> MapFlag {
     let flag: MapFlag = Arc::new(Mutex::new(None));
     let f = flag.clone();
@@ -118,10 +123,10 @@ fn check_mapped(device: &wgpu::Device, flag: &MapFlag) -> Result<(), VisionError
     loop {
         match flag.lock().map_err(backend)?.take() {
             Some(Ok(())) => return Ok(()),
-            Some(Err(e)) => return Err(backend(GpuError::Readback(e.to_string()))),
+            Some(Err(e)) => return Err(gpu_failure(GpuError::Readback(e.to_string()))),
             None if std::time::Instant::now() < deadline => {}
             None => {
-                return Err(backend(GpuError::Readback(
+                return Err(gpu_failure(GpuError::Readback(
                     "the buffer was not mapped".into(),
                 )));
             }
@@ -220,7 +225,7 @@ impl GpuExtractor {
         );
         let batch = u32::try_from(self.batch).map_err(backend)?;
         dims.check(self.ctx.limits(), &plans, batch)
-            .map_err(backend)?;
+            .map_err(gpu_failure)?;
         self.sets = (0..2)
             .map(|_| BatchSlots::new(&self.ctx, &dims, &plans, &self.params, batch, self.layered))
             .collect();
