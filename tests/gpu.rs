@@ -174,15 +174,16 @@ fn params(radius: u32, speckle_radius: u32, light: bool) -> Params {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
-    /// Random sizes (mostly not multiples of the 64x16 and 16x16 tiles), radii (both the tiled
-    /// and the direct morphology path), polarities and disturbances.
+    /// Random sizes (mostly not multiples of 4, of the 16x16 moment tiles or of a pass's
+    /// 32-pixel runs), radii 0..=30 (the decomposition's chains and the chord scheme where it
+    /// has none), polarities and disturbances.
     #[test]
     fn random_frames_match_the_reference(
         w in 1u32..150,
         h in 1u32..110,
         seed in any::<u64>(),
-        r in 0u32..16,
-        rs in 0u32..4,
+        r in 0u32..=30,
+        rs in 0u32..=4,
         light in any::<bool>(),
         d in 0usize..DISTURBANCES.len(),
     ) {
@@ -250,8 +251,8 @@ fn a_large_frame_matches() {
     assert_same(&ctx, params(4, 2, false), &frame, "2048x2048");
 }
 
-/// Batched submission (two sets of slots, mixed sizes, errors in between) gives each frame the
-/// reference's result, in order.
+/// Batched submission (one per batch, two sets of buffers, mixed sizes, errors in between)
+/// gives each frame the reference's result, in order.
 #[test]
 fn batches_match_frame_by_frame() {
     let Some(ctx) = gpu() else { return };
@@ -270,16 +271,22 @@ fn batches_match_frame_by_frame() {
     frames.insert(5, GrayImage::new(0, 0));
     frames.push(scene(31, 9, 3, Disturbance::Speckles));
     frames.push(scene(96, 64, 4, Disturbance::Occlusion));
-    let mut gpu = GpuExtractor::new(ctx, p, 3).expect("GPU extractor");
-    let got = gpu.extract_batch(&frames);
     let mut cpu = ReferenceExtractor { params: p };
-    assert_eq!(got.len(), frames.len());
-    for (i, (f, g)) in frames.iter().zip(&got).enumerate() {
-        assert_eq!(&cpu.extract(f), g, "frame {i}");
+    let want: Vec<_> = frames.iter().map(|f| cpu.extract(f)).collect();
+    assert_eq!(want[3], Err(VisionError::AllBlack));
+    // Both ways of running a batch: one dispatch per pass for all frames, or frame by frame.
+    for layered in [true, false] {
+        let mut gpu = GpuExtractor::new(ctx.clone(), p, 3)
+            .expect("GPU extractor")
+            .with_layered(layered);
+        let got = gpu.extract_batch(&frames);
+        assert_eq!(got.len(), frames.len());
+        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
+            assert_eq!(w, g, "frame {i}, layered {layered}");
+        }
+        // Reusing the same buffers for a second pass gives the same results again.
+        assert_eq!(gpu.extract_batch(&frames), got, "layered {layered}");
     }
-    assert_eq!(got[3], Err(VisionError::AllBlack));
-    // Reusing the same buffers for a second pass gives the same results again.
-    assert_eq!(gpu.extract_batch(&frames), got);
 }
 
 #[test]
@@ -374,4 +381,119 @@ fn task1_log_is_identical_on_gpu_and_cpu() {
         logs[0] == logs[1],
         "log.csv differs between the CPU and the GPU"
     );
+}
+
+/// `examples/gpu_fill.wgsl`'s frame, drawn on the CPU.
+fn gpu_fill_reference(w: u32, h: u32, c: (u32, u32), a: (u32, u32)) -> GrayImage {
+    GrayImage::from_fn(w, h, |x, y| {
+        let (dx, dy) = (i64::from(x) - i64::from(c.0), i64::from(y) - i64::from(c.1));
+        let (ax2, ay2) = (i64::from(a.0 * a.0), i64::from(a.1 * a.1));
+        let v = if dx * dx * ay2 + dy * dy * ax2 <= ax2 * ay2 {
+            40
+        } else {
+            150 + 60 * x / w + (x * 7 + y * 13) % 9
+        };
+        Luma([v as u8])
+    })
+}
+
+/// Frames drawn on the device by the example's shader and taken from the caller's buffer by
+/// `GpuExtractor::submit_device_frames` (on a context made with `GpuContext::from_device`):
+/// threshold, pixel sum and every moment equal the CPU reference of the same frames, and the
+/// device-side result records hold what the CPU reads.
+#[test]
+fn frames_on_the_callers_device_match_the_reference() {
+    use wgpu::util::DeviceExt;
+    let Some(ctx) = gpu() else { return };
+    let dev = Arc::new(
+        GpuContext::from_device(ctx.device.clone(), ctx.queue.clone()).expect("own device"),
+    );
+    let device = &dev.device;
+    // Width not a multiple of 4: the raw layout differs from the strided one.
+    let (w, h) = (203u32, 117u32);
+    let shapes = [
+        ((100, 60), (40, 25)),
+        ((20, 100), (15, 30)),
+        ((150, 20), (60, 12)),
+    ];
+    let frame_words = (w * h).div_ceil(4);
+    let frames = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("frames"),
+        size: u64::from(frame_words) * 4 * shapes.len() as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("gpu_fill.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("../examples/gpu_fill.wgsl").into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("fill"),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    for (z, (c, a)) in shapes.iter().enumerate() {
+        let fill: [u32; 7] = [w, h, z as u32 * frame_words, c.0, c.1, a.0, a.1];
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("fill"),
+            contents: bytemuck::cast_slice(&fill),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = dev.bind(&pipeline, &[(0, &uniform), (1, &frames)]);
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups(frame_words.div_ceil(256), 1, 1);
+    }
+    dev.queue.submit([enc.finish()]);
+    let params = Params::default();
+    let mut ex = GpuExtractor::new(dev.clone(), params, shapes.len()).expect("GPU extractor");
+    let batch = ex
+        .submit_device_frames(&frames, w, h, shapes.len())
+        .expect("device batch");
+    assert_eq!(batch.len(), shapes.len());
+    let results = batch.results().clone();
+    let got = ex.read_device_batch(batch);
+    let mut cpu = ReferenceExtractor { params };
+    for (z, (c, a)) in shapes.iter().enumerate() {
+        let want = cpu.extract(&gpu_fill_reference(w, h, *c, *a));
+        assert_eq!(got[z], want, "frame {z}");
+        assert!(want.expect("a frame with an object").moments.area() > 0);
+    }
+    // The records are still on the device: copy them out and compare with what was read.
+    let words = ibvs::gpu::params::RESULT_WORDS as u64 * shapes.len() as u64;
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("check"),
+        size: words * 4,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(&results, 0, &staging, 0, words * 4);
+    dev.queue.submit([enc.finish()]);
+    staging.map_async(wgpu::MapMode::Read, .., |_| {});
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .expect("poll");
+    let rec: Vec<u32> =
+        bytemuck::cast_slice(&staging.get_mapped_range(..).expect("mapped")).to_vec();
+    for (z, g) in got.iter().enumerate() {
+        let g = g.as_ref().expect("result");
+        let r = &rec[z * ibvs::gpu::params::RESULT_WORDS as usize..];
+        assert_eq!(r[1], u32::from(g.threshold), "frame {z}: threshold word");
+        assert_eq!(
+            u64::from(r[2]) | (u64::from(r[3]) << 32),
+            g.sum,
+            "frame {z}: sum words"
+        );
+        assert_eq!(
+            ibvs::gpu::moments::read_moments(&r[4..]),
+            g.moments,
+            "frame {z}"
+        );
+    }
 }
