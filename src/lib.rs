@@ -11,6 +11,7 @@ pub mod control;
 pub mod fast;
 pub mod features;
 pub mod gpu;
+pub mod report;
 pub mod robot;
 pub mod sim;
 pub mod study;

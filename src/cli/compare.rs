@@ -14,7 +14,7 @@ use std::path::PathBuf;
 pub struct Args {
     /// The scenario: `occlusion` (built in) or a scenario file with an `[occluder]`.
     pub scenario: String,
-    /// Directory to write `compare.md` and `compare.json` into (must not exist, or be empty).
+    /// Directory to write `compare.md`, `compare.json`, `views.png` and `report.html` into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
     /// Methods to run, comma-separated: thesis, tahri, points.
@@ -59,7 +59,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     let report = compare(&bench, &methods, &command).context("running the comparison")?;
     out.write_json("compare.json", &report)?;
-    out.write("compare.md", &render_markdown(&report))?;
+    let md = render_markdown(&report);
+    out.write("compare.md", &md)?;
+    let plots = ibvs::study::plot::compare_plots(&report, out.dir())?;
+    ibvs::study::plot::write_html(
+        out.dir(),
+        &format!("ibvs compare {}", report.scenario),
+        &md,
+        &plots,
+    )?;
     let dest = out.commit()?;
     for r in &report.runs {
         println!(
@@ -69,6 +77,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.outcome.reason
         );
     }
-    println!("report in {}", dest.display());
+    println!("report: {}", dest.join("report.html").display());
     Ok(())
 }

@@ -1,7 +1,8 @@
 //! `ibvs run NAME|FILE --out DIR`: runs a closed-loop servo simulation of a scenario.
 
 use ibvs::backend::{self, BackendKind};
-use ibvs::sim::output::write_run;
+use ibvs::report;
+use ibvs::sim::output::write_run_with;
 use ibvs::sim::{RunOptions, Scenario, simulate};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -11,7 +12,8 @@ use std::path::PathBuf;
 pub struct Args {
     /// A built-in scenario's name (see `ibvs scenarios`) or a scenario TOML file.
     scenario: String,
-    /// Output folder (written whole at the end: summary.json, log.csv, frames/, plots/).
+    /// Output folder (written whole at the end: report.html, summary.json, log.csv, frames/,
+    /// plots/, animation.gif).
     #[arg(long)]
     out: PathBuf,
     /// Which front end processes the frames.
@@ -23,6 +25,9 @@ pub struct Args {
     /// Replaces an existing output folder of a previous run.
     #[arg(long)]
     overwrite: bool,
+    /// Writes no animation of the camera view (animation.gif).
+    #[arg(long)]
+    no_animation: bool,
 }
 
 /// Runs `ibvs run`. A run that stops without converging still writes its outputs, then exits
@@ -65,7 +70,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     bar.finish_and_clear();
     let result = result?;
-    let out = write_run(&result, &args.out, args.overwrite)?;
+    let pictures = report::run::Options {
+        animation: !args.no_animation,
+    };
+    let out = write_run_with(&result, &args.out, args.overwrite, &pictures)?;
     let pe = result.final_pose_error;
     println!(
         "{}: {} after {} iterations ({:.2} s simulated); stages {}; final pose error {:.2} mm, {:.3} deg",
@@ -87,6 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pe.rotation_deg,
     );
     println!("outputs written to {}", out.display());
+    println!("report: {}", out.join("report.html").display());
     if !result.converged {
         anyhow::bail!(
             "{} did not converge: {}",

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// Arguments of `ibvs sensitivity`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Directory to write `sensitivity.md` and `sensitivity.json` into (must not exist, or be empty).
+    /// Directory to write `sensitivity.md`, `sensitivity.json`, the plots and `report.html` into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -19,14 +19,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let out = OutputDir::create(&args.out)?;
     let report = measure(&SensitivityConfig::default(), &command).context("measuring Table 3-1")?;
     out.write_json("sensitivity.json", &report)?;
-    out.write("sensitivity.md", &render_markdown(&report))?;
+    let md = render_markdown(&report);
+    out.write("sensitivity.md", &md)?;
+    let plots = ibvs::study::plot::sensitivity_plots(&report, out.dir())?;
+    ibvs::study::plot::write_html(
+        out.dir(),
+        "ibvs sensitivity (thesis Table 3-1)",
+        &md,
+        &plots,
+    )?;
     let dest = out.commit()?;
     let p = report.pattern;
     println!(
-        "sx follows rotation about x: {}; sy follows rotation about y: {}; report in {}",
+        "sx follows rotation about x: {}; sy follows rotation about y: {}; report: {}",
         p.sx_follows_x,
         p.sy_follows_y,
-        dest.display()
+        dest.join("report.html").display()
     );
     Ok(())
 }

@@ -136,5 +136,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64(),
         dest.display()
     );
+    println!("report: {}", dest.join("report.html").display());
     Ok(())
 }

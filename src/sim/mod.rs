@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod output;
+pub mod pictures;
 pub mod render;
 pub mod run;
 pub mod scenario;

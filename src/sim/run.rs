@@ -9,6 +9,7 @@
 //! [`simulate`] returns everything in memory; [`super::output`] writes it.
 
 use super::SimError;
+use super::pictures::Pictures;
 use super::render::{Frame, Scene, render};
 use super::scenario::{PoseFrame, Scenario, Source};
 use super::target;
@@ -161,6 +162,8 @@ pub struct RunResult {
     pub taught_position: [f64; 3],
     /// Joint values at the taught pose and at the start.
     pub taught_joints: Vec<f64>,
+    /// What the pictures need beyond the log (empty when frames are skipped).
+    pub pictures: Pictures,
 }
 
 /// The JSON summary of a run.
@@ -405,6 +408,7 @@ pub fn simulate(
     };
     let want_mask = sc.control.method == Method::Points;
     let mut law: Box<dyn ServoLaw> = make_law(&sc.control);
+    let mut pictures = Pictures::new(want_mask.then_some(sc.control.corner_tolerance_px));
 
     // Stage 1: teaching at the taught pose, placed by inverse kinematics.
     let taught_goal = target_pose * sc.taught.isometry();
@@ -435,6 +439,11 @@ pub fn simulate(
         depth: taught_depth,
     })
     .map_err(|e| SimError::Teach(e.to_string()))?;
+    if !opts.skip_frames {
+        let outline = scene.project(&cam_taught, &scene.target);
+        let outline = outline.iter().map(|p| [p.x, p.y]).collect();
+        pictures.teach(outline, taught_seen.mask.as_ref());
+    }
 
     // The start: joint values, or a camera pose through IK seeded at the taught configuration.
     let mut q: Vec<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
@@ -529,6 +538,9 @@ pub fn simulate(
         let cam = fk(&chain, &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
+        if !opts.skip_frames {
+            pictures.frame(it, &frame.image);
+        }
         let pe = pose_error_nearest(&cam, &taught_poses);
         let stop = |kind, detail: String| StopReason { kind, detail };
         let seen = match look(extractor, &frame, want_mask) {
@@ -574,6 +586,9 @@ pub fn simulate(
             }
         };
         last_depth = (depth, frame.true_depth);
+        if !opts.skip_frames {
+            pictures.mask(it, seen.mask.as_ref());
+        }
         let features = thesis_features(&seen.moments, &model);
         let step = match law.step(&Observation {
             moments: &seen.moments,
@@ -747,6 +762,7 @@ pub fn simulate(
         ],
         taught_position: p3(&cam_taught.translation.vector),
         taught_joints: q_taught,
+        pictures,
     })
 }
 

@@ -410,12 +410,12 @@ pub fn render_markdown(r: &StudyReport) -> String {
         .map(|&m| format!("{} {}", m.name(), colour_name(m)))
         .collect::<Vec<_>>()
         .join(", ");
-    md += ". Plots carry numbers on their axes only (no fonts are needed to draw them).\n\n";
-    md += "- `success.png`: success rate (0..1, y) per shape (groups, in the order above, then \
-           all shapes), one bar per method.\n";
-    md += "- `translation_cdf.png`: fraction of trials (y, 0..1) converged with a final camera \
-           position error of at most x mm (log x axis); a curve ending below 1 shows the failures.\n";
-    md += "- `iterations_cdf.png`: fraction of trials (y) converged within x iterations.\n\n";
+    md += ". Each plot is a PNG with an SVG beside it; `report.html` shows them with these tables.\n\n";
+    md += "- `success.png`: converged runs (% of trials) per shape (groups, in the order above, \
+           then all shapes), one bar per method.\n";
+    md += "- `translation_cdf.png`: trials (%) converged with a final camera position error of \
+           at most x mm (log x axis); a curve ending below 100 % shows the failures.\n";
+    md += "- `iterations_cdf.png`: trials (%) converged within x iterations.\n\n";
     md += "Per-trial starts and outcomes are in `study.json`.\n";
     md
 }
@@ -423,7 +423,8 @@ pub fn render_markdown(r: &StudyReport) -> String {
 /// Writes `study.json`, `report.md` and the plots into `out` (not yet committed).
 pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> {
     out.write_json("study.json", r)?;
-    out.write("report.md", &render_markdown(r))?;
+    let md = render_markdown(r);
+    out.write("report.md", &md)?;
     let mut groups: Vec<String> = r.config.shapes.clone();
     groups.push("all".into());
     let series: Vec<plot::Series> = r
@@ -431,6 +432,7 @@ pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> 
         .methods
         .iter()
         .map(|&m| plot::Series {
+            label: m.name().to_string(),
             colour: method_colour(m),
             values: groups
                 .iter()
@@ -438,17 +440,35 @@ pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> 
                     r.summary
                         .iter()
                         .find(|s| s.method == m && &s.shape == g)
-                        .map_or(0.0, |s| s.success_rate)
+                        .map_or(0.0, |s| 100.0 * s.success_rate)
                 })
                 .collect(),
         })
         .collect();
-    plot::bars(&out.path("success.png"), groups.len(), &series, 0.0, 1.0)?;
+    let dir = out.dir().to_path_buf();
+    let name = format!(
+        "ibvs study ({} trials, seed {})",
+        r.config.trials, r.config.seed
+    );
+    let success_title = format!("{name}: success rate per shape");
+    plot::bars(
+        &dir,
+        "success",
+        plot::Titles {
+            title: &success_title,
+            x: "target shape",
+            y: "converged runs (% of trials)",
+        },
+        &groups,
+        &series,
+        (0.0, 100.0),
+    )?;
     let per_method = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Vec<plot::Series> {
         r.config
             .methods
             .iter()
             .map(|&m| plot::Series {
+                label: m.name().to_string(),
                 colour: method_colour(m),
                 values: r
                     .trials
@@ -466,17 +486,52 @@ pub fn write_report(r: &StudyReport, out: &OutputDir) -> Result<(), StudyError> 
             })
             .collect()
     };
+    let translation_title = format!("{name}: final camera position error");
     plot::cdf(
-        &out.path("translation_cdf.png"),
+        &dir,
+        "translation_cdf",
+        plot::Titles {
+            title: &translation_title,
+            x: "final camera position error x (mm, log scale)",
+            y: "trials converged within x (%)",
+        },
         &per_method(&|o| o.final_translation_m.map(|t| (t * 1e3).max(1e-3))),
         true,
     )?;
+    let iterations_title = format!("{name}: iterations to converge");
     plot::cdf(
-        &out.path("iterations_cdf.png"),
+        &dir,
+        "iterations_cdf",
+        plot::Titles {
+            title: &iterations_title,
+            x: "iterations x (count)",
+            y: "trials converged within x iterations (%)",
+        },
         &per_method(&|o| Some(f64::from(o.iterations))),
         false,
     )?;
-    Ok(())
+    let html = crate::report::html::markdown_page(
+        &name,
+        &md,
+        &[
+            (
+                "success.png",
+                "Success rate per shape and method.",
+                Some("success.svg"),
+            ),
+            (
+                "translation_cdf.png",
+                "Share of trials converged within a final camera position error (failures never reach it).",
+                Some("translation_cdf.svg"),
+            ),
+            (
+                "iterations_cdf.png",
+                "Share of trials converged within a number of iterations.",
+                Some("iterations_cdf.svg"),
+            ),
+        ],
+    );
+    out.write("report.html", &html)
 }
 
 /// `median / p90 / max` to three significant digits, or `-` when no run contributed.
@@ -552,6 +607,46 @@ mod tests {
             envelope: Envelope::default(),
             accurate_translation_m: 0.005,
             accurate_rotation_deg: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_report_page_shows_existing_plots_with_titles_and_legends() {
+        let r = run_study(&config(), &Toy, "cmd", &|| {}).unwrap();
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("study");
+        let out = OutputDir::create(&dest).unwrap();
+        write_report(&r, &out).unwrap();
+        out.commit().unwrap();
+        let html = std::fs::read_to_string(dest.join("report.html")).unwrap();
+        assert!(
+            html.contains("<table>"),
+            "the report's tables are in the page"
+        );
+        assert!(crate::report::html::broken_links(&html, &dest).is_empty());
+        for stem in ["success", "translation_cdf", "iterations_cdf"] {
+            assert!(
+                html.contains(&format!("src=\"{stem}.png\"")),
+                "{stem} not shown"
+            );
+            let svg = std::fs::read_to_string(dest.join(format!("{stem}.svg"))).unwrap();
+            let texts = crate::report::chart::svg_texts(&svg);
+            for want in ["thesis", "points"] {
+                assert!(
+                    texts.iter().any(|t| t == want),
+                    "{stem}: legend {want}: {texts:?}"
+                );
+            }
+            // Axis titles carry a unit in parentheses, and the title names the study.
+            assert!(
+                texts.iter().filter(|t| t.contains(" (")).count() >= 2,
+                "{stem}: {texts:?}"
+            );
+            assert!(
+                texts
+                    .iter()
+                    .any(|t| t.starts_with("ibvs study (12 trials, seed 5)"))
+            );
         }
     }
 

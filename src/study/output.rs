@@ -54,6 +54,11 @@ impl OutputDir {
         })
     }
 
+    /// The temporary directory the files are written into before the commit.
+    pub fn dir(&self) -> &Path {
+        self.tmp.path()
+    }
+
     /// Where a file named `name` is written before the commit.
     pub fn path(&self, name: &str) -> PathBuf {
         self.tmp.path().join(name)

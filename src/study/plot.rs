@@ -1,20 +1,16 @@
-//! Report plots drawn with plotters' bitmap backend and no fonts: plotters' text needs a font
-//! library this build leaves out, so tick numbers are drawn with a built-in 3x5 pixel font.
+//! The studies' plots, drawn through [`crate::report::chart`]: tick values, axis titles with
+//! units, a legend naming each method and a title; PNG with an SVG beside it.
 
 use super::StudyError;
-use plotters::prelude::*;
+use crate::report::chart::{self, Bars, Figure, Panel, Style};
+use plotters::prelude::RGBColor;
 use std::path::Path;
-
-const W: u32 = 800;
-const H: u32 = 500;
-const LEFT: i32 = 70;
-const RIGHT: i32 = 15;
-const TOP: i32 = 15;
-const BOTTOM: i32 = 35;
 
 /// One data series, drawn in one colour.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Its legend entry.
+    pub label: String,
     /// RGB colour.
     pub colour: (u8, u8, u8),
     /// Values (bar heights per group, or a sample for a distribution curve; infinite values
@@ -22,296 +18,331 @@ pub struct Series {
     pub values: Vec<f64>,
 }
 
-/// 3x5 glyphs, one row per 3-bit number (MSB = left column).
-fn glyph(c: char) -> Option<[u8; 5]> {
-    Some(match c {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '-' => [0, 0, 7, 0, 0],
-        '+' => [0, 2, 7, 2, 0],
-        'e' => [0, 7, 7, 4, 7],
-        _ => return None,
-    })
+fn rgb(c: (u8, u8, u8)) -> RGBColor {
+    RGBColor(c.0, c.1, c.2)
 }
 
-const SCALE: i32 = 2;
-
-fn text_width(s: &str) -> i32 {
-    s.chars().count() as i32 * 4 * SCALE - SCALE
-}
-
-/// Draws `s` with its top-left corner at `(x, y)`; unknown characters are skipped.
-fn draw_text<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    s: &str,
-    x: i32,
-    y: i32,
-) -> Result<(), String> {
-    for (i, c) in s.chars().enumerate() {
-        let Some(g) = glyph(c) else { continue };
-        let x0 = x + i as i32 * 4 * SCALE;
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..3 {
-                if bits & (4 >> col) != 0 {
-                    let px = x0 + col * SCALE;
-                    let py = y + row as i32 * SCALE;
-                    area.draw(&Rectangle::new(
-                        [(px, py), (px + SCALE - 1, py + SCALE - 1)],
-                        BLACK.filled(),
-                    ))
-                    .map_err(|e| e.to_string())?;
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// A short label for a tick value.
-fn tick_label(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let a = v.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.0e}");
-    }
-    let s = format!("{v:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
-}
-
-/// About five round tick values covering `[lo, hi]`.
-fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let span = (hi - lo).max(1e-12);
-    let raw = span / 5.0;
-    let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| span / s <= 6.0)
-        .unwrap_or(10.0 * mag);
-    let mut t = (lo / step).ceil() * step;
-    let mut out = Vec::new();
-    while t <= hi + 1e-9 * step {
-        out.push(if t.abs() < 1e-12 * step { 0.0 } else { t });
-        t += step;
-    }
-    out
-}
-
-struct Frame {
-    x0: i32,
-    x1: i32,
-    y0: i32,
-    y1: i32,
-}
-
-impl Frame {
-    fn new() -> Self {
-        Self {
-            x0: LEFT,
-            x1: W as i32 - RIGHT,
-            y0: TOP,
-            y1: H as i32 - BOTTOM,
-        }
-    }
-    fn px(&self, t: f64) -> i32 {
-        self.x0 + (t.clamp(0.0, 1.0) * f64::from(self.x1 - self.x0)).round() as i32
-    }
-    fn py(&self, t: f64) -> i32 {
-        self.y1 - (t.clamp(0.0, 1.0) * f64::from(self.y1 - self.y0)).round() as i32
-    }
-}
-
-fn draw_axes<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    f: &Frame,
-    y_ticks: &[(f64, String)],
-    x_ticks: &[(f64, String)],
-) -> Result<(), String> {
-    let grey = RGBColor(220, 220, 220);
-    for (t, label) in y_ticks {
-        let y = f.py(*t);
-        area.draw(&PathElement::new(vec![(f.x0, y), (f.x1, y)], grey))
-            .map_err(|e| e.to_string())?;
-        draw_text(area, label, f.x0 - 8 - text_width(label), y - 5)?;
-    }
-    for (t, label) in x_ticks {
-        let x = f.px(*t);
-        area.draw(&PathElement::new(vec![(x, f.y0), (x, f.y1)], grey))
-            .map_err(|e| e.to_string())?;
-        draw_text(area, label, x - text_width(label) / 2, f.y1 + 8)?;
-    }
-    area.draw(&PathElement::new(
-        vec![(f.x0, f.y0), (f.x0, f.y1), (f.x1, f.y1)],
-        BLACK,
-    ))
-    .map_err(|e| e.to_string())
-}
-
-fn unit_ticks() -> Vec<(f64, String)> {
-    [0.0, 0.25, 0.5, 0.75, 1.0]
-        .iter()
-        .map(|&t| (t, tick_label(t)))
-        .collect()
-}
-
-fn plot_error(path: &Path, e: impl ToString) -> StudyError {
+fn plot_error(dir: &Path, stem: &str, e: impl ToString) -> StudyError {
     StudyError::Plot {
-        path: path.to_path_buf(),
+        path: dir.join(format!("{stem}.png")),
         reason: e.to_string(),
     }
 }
 
-/// Grouped bars: `groups` groups, one bar per series in each, heights mapped from
-/// `[y_min, y_max]`.
-pub fn bars(
-    path: &Path,
-    groups: usize,
-    series: &[Series],
-    y_min: f64,
-    y_max: f64,
-) -> Result<(), StudyError> {
-    let root = BitMapBackend::new(path, (W, H)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
-    let f = Frame::new();
-    let ticks: Vec<(f64, String)> = linear_ticks(y_min, y_max)
-        .into_iter()
-        .map(|v| ((v - y_min) / (y_max - y_min), tick_label(v)))
-        .collect();
-    draw_axes(&root, &f, &ticks, &[]).map_err(|e| plot_error(path, e))?;
-    let gw = f64::from(f.x1 - f.x0) / groups.max(1) as f64;
-    let bw = gw * 0.8 / series.len().max(1) as f64;
-    for (k, s) in series.iter().enumerate() {
-        let c = RGBColor(s.colour.0, s.colour.1, s.colour.2);
-        for (g, &v) in s.values.iter().enumerate().take(groups) {
-            let left = f64::from(f.x0) + g as f64 * gw + 0.1 * gw + k as f64 * bw;
-            let top = f.py((v - y_min) / (y_max - y_min));
-            root.draw(&Rectangle::new(
-                [
-                    (left.round() as i32 + 1, top),
-                    ((left + bw).round() as i32 - 1, f.y1),
-                ],
-                c.filled(),
-            ))
-            .map_err(|e| plot_error(path, e))?;
-        }
-    }
-    root.present().map_err(|e| plot_error(path, e))
+/// Titles of a plot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Titles<'a> {
+    /// Title above the plot.
+    pub title: &'a str,
+    /// Title of the x axis, with its unit.
+    pub x: &'a str,
+    /// Title of the y axis, with its unit.
+    pub y: &'a str,
 }
 
-/// Empirical distribution curves: for each series, the fraction of its sample (infinite values
-/// included in the count) at most x. `log_x` puts x on a log scale (positive values only).
-pub fn cdf(path: &Path, series: &[Series], log_x: bool) -> Result<(), StudyError> {
+/// Grouped bars `dir/stem.{png,svg}`: one group per name in `groups`, one bar per series in
+/// each, on the value range `y_range`.
+pub fn bars(
+    dir: &Path,
+    stem: &str,
+    titles: Titles<'_>,
+    groups: &[String],
+    series: &[Series],
+    y_range: (f64, f64),
+) -> Result<(), StudyError> {
+    let b = Bars {
+        title: titles.title.into(),
+        x_title: titles.x.into(),
+        y_title: titles.y.into(),
+        groups: groups.to_vec(),
+        series: series
+            .iter()
+            .map(|s| (s.label.clone(), rgb(s.colour), s.values.clone()))
+            .collect(),
+        y_range,
+    };
+    chart::write_bars(&b, dir, stem)
+        .map(|_| ())
+        .map_err(|e| plot_error(dir, stem, e))
+}
+
+/// Empirical distribution curves `dir/stem.{png,svg}`: for each series, the percentage of its
+/// sample (infinite values included in the count) at most x. `log_x` puts x on a log scale
+/// (positive values only).
+pub fn cdf(
+    dir: &Path,
+    stem: &str,
+    titles: Titles<'_>,
+    series: &[Series],
+    log_x: bool,
+) -> Result<(), StudyError> {
     let finite: Vec<f64> = series
         .iter()
         .flat_map(|s| s.values.iter().copied())
         .filter(|v| v.is_finite() && (!log_x || *v > 0.0))
         .collect();
-    let (mut lo, mut hi) = finite
+    let (lo, hi) = chart::range_of(finite.iter().copied(), log_x);
+    let lo = if log_x { lo } else { lo.min(0.0) };
+    let curves = series
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    if !lo.is_finite() {
-        (lo, hi) = if log_x { (1.0, 10.0) } else { (0.0, 1.0) };
-    }
-    let map: Box<dyn Fn(f64) -> f64> = if log_x {
-        let (l, h) = (
-            lo.log10().floor(),
-            hi.log10().ceil().max(lo.log10().floor() + 1.0),
-        );
-        (lo, hi) = (10f64.powf(l), 10f64.powf(h));
-        Box::new(move |v: f64| (v.log10() - l) / (h - l))
-    } else {
-        lo = lo.min(0.0);
-        if hi <= lo {
-            hi = lo + 1.0;
-        }
-        let (l, h) = (lo, hi);
-        Box::new(move |v: f64| (v - l) / (h - l))
+        .map(|s| {
+            let n = s.values.len().max(1) as f64;
+            let mut v: Vec<f64> = s
+                .values
+                .iter()
+                .copied()
+                .filter(|v| v.is_finite() && (!log_x || *v > 0.0))
+                .collect();
+            v.sort_by(f64::total_cmp);
+            let mut pts = vec![(lo, 0.0)];
+            for (i, &x) in v.iter().enumerate() {
+                pts.push((x, 100.0 * i as f64 / n));
+                pts.push((x, 100.0 * (i + 1) as f64 / n));
+            }
+            let last = pts[pts.len() - 1].1;
+            pts.push((hi, last));
+            chart::Series::new(&s.label, rgb(s.colour), Style::Line, pts)
+        })
+        .collect();
+    let f = Figure {
+        title: titles.title.into(),
+        panels: vec![Panel {
+            x_title: titles.x.into(),
+            y_title: titles.y.into(),
+            series: curves,
+            x_range: Some((lo, hi)),
+            y_range: Some((0.0, 100.0)),
+            x_log: log_x,
+            ..Panel::default()
+        }],
+        columns: 1,
+        width: 900,
+        row_height: 520,
     };
-    let x_ticks: Vec<(f64, String)> = if log_x {
-        let (a, b) = (lo.log10().round() as i32, hi.log10().round() as i32);
-        (a..=b)
-            .map(|k| (map(10f64.powi(k)), tick_label(10f64.powi(k))))
-            .collect()
-    } else {
-        linear_ticks(lo, hi)
-            .into_iter()
-            .map(|v| (map(v), tick_label(v)))
-            .collect()
-    };
-    let root = BitMapBackend::new(path, (W, H)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
-    let f = Frame::new();
-    draw_axes(&root, &f, &unit_ticks(), &x_ticks).map_err(|e| plot_error(path, e))?;
-    for s in series {
-        let n = s.values.len();
-        if n == 0 {
-            continue;
+    chart::write_figure(&f, dir, stem)
+        .map(|_| ())
+        .map_err(|e| plot_error(dir, stem, e))
+}
+
+/// The plots of an occlusion comparison: `views.{png,svg}`, the corners and centroids of the
+/// taught view and of the initial view without and with the occluder. Returns `(stem,
+/// caption)` of each plot.
+pub fn compare_plots(
+    r: &super::compare::CompareReport,
+    dir: &Path,
+) -> Result<Vec<(&'static str, String)>, StudyError> {
+    use crate::report::chart::PALETTE;
+    let views = [
+        ("taught view s_d", &r.desired, PALETTE[1]),
+        ("initial view s_c1, no occluder", &r.regular, PALETTE[2]),
+        ("initial view s_c2, occluded", &r.occluded, PALETTE[0]),
+    ];
+    let mut series = Vec::new();
+    for (label, v, c) in views {
+        if let Ok(corners) = &v.corners {
+            let mut pts: Vec<(f64, f64)> = corners.iter().map(|p| (p[0], -p[1])).collect();
+            if let Some(f) = pts.first().copied() {
+                pts.push(f);
+            }
+            series.push(chart::Series::new(
+                &format!("{label}: {} corners", corners.len()),
+                c,
+                Style::LineDots,
+                pts,
+            ));
         }
-        let mut v: Vec<f64> = s.values.iter().copied().filter(|v| v.is_finite()).collect();
-        v.sort_by(f64::total_cmp);
-        let c = RGBColor(s.colour.0, s.colour.1, s.colour.2);
-        let mut pts = vec![(f.x0, f.py(0.0))];
-        for (i, &x) in v.iter().enumerate() {
-            let xp = f.px(map(x));
-            pts.push((xp, f.py(i as f64 / n as f64)));
-            pts.push((xp, f.py((i + 1) as f64 / n as f64)));
-        }
-        let last = pts[pts.len() - 1].1;
-        pts.push((f.x1, last));
-        root.draw(&PathElement::new(pts, c.stroke_width(2)))
-            .map_err(|e| plot_error(path, e))?;
+        series.push(chart::Series::new(
+            &format!("{label}: centroid"),
+            c,
+            Style::Crosses,
+            vec![(v.moments[0], -v.moments[1])],
+        ));
     }
-    root.present().map_err(|e| plot_error(path, e))
+    let f = Figure {
+        title: format!(
+            "ibvs compare {}: corners and centroids the two methods see",
+            r.scenario
+        ),
+        panels: vec![Panel {
+            x_title: "x from the principal point (px)".into(),
+            y_title: "y from the principal point (px, downwards)".into(),
+            series,
+            y_flipped: true,
+            equal_aspect: true,
+            ..Panel::default()
+        }],
+        columns: 1,
+        width: 1000,
+        row_height: 760,
+    };
+    chart::write_figure(&f, dir, "views").map_err(|e| plot_error(dir, "views", e))?;
+    Ok(vec![(
+        "views",
+        "Corners (joined in contour order) and moment centroids of the taught view and of the \
+         initial view without and with the occluder (thesis Table 5-4)."
+            .into(),
+    )])
+}
+
+/// The plots of the tilt sensitivity (thesis Table 3-1): `sensitivity_s` (errors of `sx, sy`)
+/// and `sensitivity_p` (errors of `Px, Py`) against the rotation angle about x and about y,
+/// ours as lines, the thesis' as crosses. Returns `(stem, caption)` of each plot.
+pub fn sensitivity_plots(
+    r: &super::sensitivity::SensitivityReport,
+    dir: &Path,
+) -> Result<Vec<(&'static str, String)>, StudyError> {
+    use super::sensitivity::{Axis, Features4};
+    use crate::report::chart::PALETTE;
+    type Pick = fn(&Features4) -> f64;
+    let sets: [(&'static str, &str, [(&str, Pick); 2]); 2] = [
+        (
+            "sensitivity_s",
+            "thesis features sx, sy",
+            [("sx", |f| f.sx), ("sy", |f| f.sy)],
+        ),
+        (
+            "sensitivity_p",
+            "Chaumette's Px, Py",
+            [("Px", |f| f.px), ("Py", |f| f.py)],
+        ),
+    ];
+    let mut out = Vec::new();
+    for (stem, what, feats) in sets {
+        let panels = [(Axis::X, "x"), (Axis::Y, "y")]
+            .iter()
+            .map(|&(axis, name)| {
+                let mut rows: Vec<_> = r
+                    .rows
+                    .iter()
+                    .filter(|row| row.axis == axis || row.axis == Axis::None)
+                    .collect();
+                rows.sort_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+                let mut series = Vec::new();
+                for (k, (f, pick)) in feats.iter().enumerate() {
+                    let c = PALETTE[2 * k];
+                    series.push(chart::Series::new(
+                        &format!("e_{f} (ours)"),
+                        c,
+                        Style::LineDots,
+                        rows.iter()
+                            .map(|row| (row.angle_deg, pick(&row.errors)))
+                            .collect(),
+                    ));
+                    series.push(chart::Series::new(
+                        &format!("e_{f} (thesis Table 3-1)"),
+                        c,
+                        Style::Crosses,
+                        rows.iter()
+                            .filter_map(|row| row.thesis_errors.map(|t| (row.angle_deg, pick(&t))))
+                            .collect(),
+                    ));
+                }
+                Panel {
+                    x_title: format!("rotation about the camera's {name} axis (deg)"),
+                    y_title: "error against the fronto-parallel view (unitless)".into(),
+                    series,
+                    zero_line: true,
+                    ..Panel::default()
+                }
+            })
+            .collect();
+        let f = Figure {
+            title: format!("ibvs sensitivity: errors of {what} under tilt"),
+            panels,
+            columns: 2,
+            width: 1400,
+            row_height: 560,
+        };
+        chart::write_figure(&f, dir, stem).map_err(|e| plot_error(dir, stem, e))?;
+        out.push((
+            stem,
+            format!(
+                "Errors of {what} against the rotation angle, ours (lines) beside the thesis' \
+                 Table 3-1 (crosses); left about x, right about y."
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+/// Writes `report.html` into `dir`: the Markdown report `md` as a page, then `plots`.
+pub fn write_html(
+    dir: &Path,
+    title: &str,
+    md: &str,
+    plots: &[(&'static str, String)],
+) -> Result<(), StudyError> {
+    let files: Vec<(String, String, String)> = plots
+        .iter()
+        .map(|(stem, caption)| {
+            (
+                format!("{stem}.png"),
+                caption.clone(),
+                format!("{stem}.svg"),
+            )
+        })
+        .collect();
+    let refs: Vec<(&str, &str, Option<&str>)> = files
+        .iter()
+        .map(|(p, c, s)| (p.as_str(), c.as_str(), Some(s.as_str())))
+        .collect();
+    let html = crate::report::html::markdown_page(title, md, &refs);
+    let path = dir.join("report.html");
+    std::fs::write(&path, html).map_err(|source| StudyError::Io { path, source })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::report::chart::svg_texts;
 
     #[test]
-    fn ticks_are_round_and_cover_the_range() {
-        assert_eq!(
-            linear_ticks(0.0, 1.0),
-            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
-        );
-        assert_eq!(tick_label(0.25), "0.25");
-        assert_eq!(tick_label(1e-4), "1e-4");
-        assert_eq!(tick_label(300.0), "300");
-    }
-
-    #[test]
-    fn plots_render_without_fonts() {
+    fn study_plots_have_titles_axis_titles_and_legends() {
         let dir = tempfile::tempdir().unwrap();
         let s = vec![
             Series {
+                label: "thesis".into(),
                 colour: (255, 0, 0),
                 values: vec![0.5, 1.0, f64::INFINITY],
             },
             Series {
+                label: "points".into(),
                 colour: (0, 0, 255),
                 values: vec![0.02, 3.0],
             },
         ];
-        bars(&dir.path().join("b.png"), 3, &s, 0.0, 1.0).unwrap();
-        cdf(&dir.path().join("c.png"), &s, true).unwrap();
-        cdf(&dir.path().join("d.png"), &s, false).unwrap();
-        let img = image::open(dir.path().join("c.png")).unwrap().to_rgb8();
-        assert_eq!(img.dimensions(), (W, H));
-        // Some red curve pixels exist.
-        assert!(img.pixels().any(|p| p.0 == [255, 0, 0]));
+        let t = Titles {
+            title: "study: rates",
+            x: "shape",
+            y: "success rate (%)",
+        };
+        bars(
+            dir.path(),
+            "b",
+            t,
+            &["a".into(), "b".into()],
+            &s,
+            (0.0, 100.0),
+        )
+        .unwrap();
+        let t2 = Titles {
+            title: "study: errors",
+            x: "final position error (mm)",
+            y: "runs (%)",
+        };
+        cdf(dir.path(), "c", t2, &s, true).unwrap();
+        cdf(dir.path(), "d", t2, &s, false).unwrap();
+        for (stem, t) in [("b", t), ("c", t2), ("d", t2)] {
+            let texts = svg_texts(
+                &std::fs::read_to_string(dir.path().join(format!("{stem}.svg"))).unwrap(),
+            );
+            for want in [t.title, t.x, t.y, "thesis", "points"] {
+                assert!(
+                    texts.iter().any(|x| x == want),
+                    "{stem}: {want} missing: {texts:?}"
+                );
+            }
+            assert!(dir.path().join(format!("{stem}.png")).is_file());
+        }
     }
 }
