@@ -403,6 +403,11 @@ fn emptiest_corner(p: &Panel, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosi
             count(l.0, l.1);
         }
     }
+    // The bands' names stand along the top: a legend there would cover one.
+    if !p.bands.is_empty() {
+        counts[0] += 4;
+        counts[1] += 4;
+    }
     let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
     [
         SeriesLabelPosition::UpperRight,
@@ -436,8 +441,14 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA);
     if p.x_log {
+        // Ticks at 1, 2 and 5 times each power of ten in the range.
+        let (d0, d1) = (xr.0.log10().floor() as i32, xr.1.log10().ceil() as i32);
+        let ticks: Vec<f64> = (d0..=d1)
+            .flat_map(|d| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(d)))
+            .filter(|v| (xr.0..=xr.1).contains(v))
+            .collect();
         let mut chart = b
-            .build_cartesian_2d((xr.0..xr.1).log_scale(), yr.0..yr.1)
+            .build_cartesian_2d((xr.0..xr.1).log_scale().with_key_points(ticks), yr.0..yr.1)
             .map_err(err)?;
         panel_body(&mut chart, p, yr)
     } else {
@@ -563,7 +574,8 @@ pub fn write_bars(b: &Bars, dir: &Path, stem: &str) -> Result<std::path::PathBuf
     Ok(png)
 }
 
-/// The text of every `<text>` element of an SVG file (entities decoded), for checks.
+/// The text of every non-empty `<text>` element of an SVG file (trimmed, entities decoded),
+/// for checks.
 pub fn svg_texts(svg: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut rest = svg;
@@ -575,10 +587,10 @@ pub fn svg_texts(svg: &str) -> Vec<String> {
         let Some(close) = rest.find("</text>") else {
             break;
         };
-        if close > open_end {
+        let text = rest[open_end + 1..close].trim();
+        if close > open_end && !text.is_empty() {
             out.push(
-                rest[open_end + 1..close]
-                    .replace("&lt;", "<")
+                text.replace("&lt;", "<")
                     .replace("&gt;", ">")
                     .replace("&quot;", "\"")
                     .replace("&apos;", "'")

@@ -28,7 +28,7 @@ margin:8px 0 16px}td,th{border:1px solid #bbb;padding:3px 8px;text-align:left;fo
 th{background:#eee}td.num{text-align:right;font-variant-numeric:tabular-nums}\
 figure{margin:12px 0 20px}figure img{max-width:100%;border:1px solid #ddd}\
 figcaption{font-size:14px;color:#444}.frames{display:grid;grid-template-columns:1fr 1fr;\
-gap:12px}.frames img{width:100%}code{background:#f3f3f3;padding:1px 4px}\
+gap:12px}.frames img{width:100%}.anim img{width:640px}code{background:#f3f3f3;padding:1px 4px}\
 pre{background:#f3f3f3;padding:8px;overflow-x:auto}";
 
 /// A whole page around `body` (already HTML).
@@ -66,6 +66,11 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
     s
 }
 
+/// A table of text: like [`table`], every cell left-aligned.
+pub fn text_table(header: &[&str], rows: &[Vec<String>]) -> String {
+    table(header, rows).replace(" class=\"num\"", "")
+}
+
 /// An image with a caption, and a link to its SVG when `svg` is given (relative paths).
 pub fn figure(src: &str, alt: &str, caption: &str, svg: Option<&str>) -> String {
     let link = svg.map_or(String::new(), |v| {
@@ -85,7 +90,10 @@ pub fn markdown_page(title: &str, markdown: &str, plots: &[(&str, &str, Option<&
     let mut body = String::new();
     html::push_html(&mut body, Parser::new_ext(markdown, Options::ENABLE_TABLES));
     if !plots.is_empty() {
-        body.push_str("<h2>Plots</h2>\n");
+        // Under the report's own "Plots" section when it has one.
+        if !markdown.contains("\n## Plots") {
+            body.push_str("<h2 id=\"plots\">Plots</h2>\n");
+        }
         for (png, caption, svg) in plots {
             body.push_str(&figure(png, caption, caption, *svg));
         }

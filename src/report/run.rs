@@ -431,11 +431,18 @@ fn animation_frames(r: &RunResult) -> Result<Vec<(RgbImage, u32)>, String> {
 fn f6(f: &[f64; 6]) -> Vec<String> {
     f.iter()
         .enumerate()
-        .map(|(i, x)| match i {
-            0 | 1 => format!("{x:.1}"),
-            2 => format!("{x:.0}"),
-            3 => format!("{:.1}", x.to_degrees()),
-            _ => format!("{x:.4}"),
+        .map(|(i, x)| {
+            let s = match i {
+                0 | 1 => format!("{x:.1}"),
+                2 => format!("{x:.0}"),
+                3 => format!("{:.1}", x.to_degrees()),
+                _ => format!("{x:.4}"),
+            };
+            // No "-0.0": a value that rounds to zero is written without a sign.
+            match s.strip_prefix('-') {
+                Some(rest) if rest.parse::<f64>() == Ok(0.0) => rest.to_string(),
+                _ => s,
+            }
         })
         .collect()
 }
@@ -497,9 +504,9 @@ fn report_body(
             format!("{:.4} m / {:.4} m", r.taught_depth.0, r.taught_depth.1),
         ],
     ];
-    b.push_str("<h2>Summary</h2>\n");
-    b.push_str(&table(&["", "value"], &summary));
-    b.push_str("<h2>Features</h2>\n");
+    b.push_str("<h2 id=\"summary\">Summary</h2>\n");
+    b.push_str(&super::html::text_table(&["", "value"], &summary));
+    b.push_str("<h2 id=\"features\">Features</h2>\n");
     let thesis = thesis_row(&r.scenario);
     let mut rows = vec![labelled("desired (ours)", f6(&r.desired))];
     if let Some(t) = &thesis {
@@ -534,7 +541,7 @@ fn report_body(
         Some(_) => {}
         None => b.push_str("<p>This scenario reproduces no table of the thesis.</p>\n"),
     }
-    b.push_str("<h2>Plots</h2>\n");
+    b.push_str("<h2 id=\"plots\">Plots</h2>\n");
     for (stem, caption) in plots {
         b.push_str(&figure(
             &format!("plots/{stem}.png"),
@@ -544,7 +551,7 @@ fn report_body(
         ));
     }
     b.push_str(
-        "<h2>Frames</h2>\n<p>Red: the centroid and orientation axis measured in the frame. \
+        "<h2 id=\"frames\">Frames</h2>\n<p>Red: the centroid and orientation axis measured in the frame. \
          Green: the taught object's outline (projected from the taught pose), its centroid (cross) \
          and axis. Point law: detected corners as yellow squares, taught corners as green \
          crosses. Raw frames in <code>frames/</code>.</p>\n<div class=\"frames\">\n",
@@ -554,16 +561,18 @@ fn report_body(
     }
     b.push_str("</div>\n");
     if animation {
-        b.push_str("<h2>Animation</h2>\n");
+        b.push_str("<h2 id=\"animation\">Animation</h2>\n<div class=\"anim\">");
         b.push_str(&figure(
             "animation.gif",
             "camera view",
-            "The camera view during the run (half size), starting with the taught view.",
+            "The camera view during the run (every second frame at half the resolution, shown \
+             at full size), starting with the taught view.",
             None,
         ));
+        b.push_str("</div>\n");
     }
     b.push_str(
-        "<h2>Files</h2>\n<p><a href=\"summary.json\">summary.json</a>, \
+        "<h2 id=\"files\">Files</h2>\n<p><a href=\"summary.json\">summary.json</a>, \
          <a href=\"log.csv\">log.csv</a> (one row per iteration).</p>\n",
     );
     b

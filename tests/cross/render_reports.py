@@ -6,8 +6,9 @@ then for each `report.html`:
   * takes a screenshot (PNG) to look at,
   * loads the page in a frame of a checker page and lists every image that did not load
     (`complete` false or `naturalWidth` 0): a broken image fails the check,
-  * records Chromium's network log with every host resolving nowhere and fails on any request
-    that is not a `file:` URL (the reports must fetch nothing from the network).
+  * records Chromium's network log (every host resolving nowhere) and fails on any request the
+    page started that is not a `file:` URL (the reports must fetch nothing from the network).
+A control page with a remote and a missing image is checked first and must fail both checks.
 
 Needs Debian's `chromium` package (`apt-get install -y chromium`). By hand:
 
@@ -85,7 +86,43 @@ def browse(browser, args, url):
         )
 
 
-def check_report(browser, name, report, shots, height):
+def page_requests(netlog):
+    """URLs the page asked for over the network, from Chromium's network log: every request
+    job that a page started (the browser's own update and time checks have the initiator
+    "not an origin"), other than file: URLs. None when there is no log."""
+    try:
+        d = json.load(open(netlog, encoding="utf-8", errors="replace"))
+    except (OSError, ValueError):
+        return None
+    start = d["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"]
+    urls = set()
+    for e in d.get("events", []):
+        p = e.get("params", {})
+        if e.get("type") != start or "url" not in p:
+            continue
+        if p.get("initiator") == "not an origin" or p["url"].startswith("file:"):
+            continue
+        urls.add(p["url"])
+    return sorted(urls)
+
+
+def control(browser, shots):
+    """The checks must see what they look for: a page with a remote image must be caught."""
+    d = tempfile.mkdtemp(prefix="ibvs-control-")
+    page = os.path.join(d, "report.html")
+    with open(page, "w", encoding="utf-8") as f:
+        f.write('<!DOCTYPE html><html><body><img src="http://example.invalid/a.png">'
+                '<img src="missing.png"></body></html>')
+    problems = check_report(browser, "control", page, shots, 600, quiet=True)
+    shutil.rmtree(d)
+    caught_net = any(p.startswith("network requests") for p in problems)
+    caught_img = any(p.startswith("broken images") and "missing.png" in p for p in problems)
+    if not (caught_net and caught_img):
+        sys.exit(f"render_reports: the control page was not caught: {problems}")
+    print("control page with a remote and a missing image: both caught")
+
+
+def check_report(browser, name, report, shots, height, quiet=False):
     url = "file://" + os.path.abspath(report)
     problems = []
     shot = os.path.join(shots, f"{name}.png")
@@ -102,14 +139,10 @@ def check_report(browser, name, report, shots, height):
     )
     if not os.path.isfile(shot):
         problems.append("no screenshot was written")
-    # Requests other than file: URLs in the network log.
-    try:
-        text = open(netlog, encoding="utf-8", errors="replace").read()
-    except OSError:
-        text = ""
+    remote = page_requests(netlog)
+    if remote is None:
         problems.append("no network log was written")
-    remote = sorted(set(re.findall(r'"url":"((?:https?|wss?|ftp)://[^"]*)"', text)))
-    if remote:
+    elif remote:
         problems.append(f"network requests: {remote}")
     # Broken images, through a checker page beside the report.
     checker = os.path.join(os.path.dirname(report), "__render_check.html")
@@ -134,7 +167,8 @@ def check_report(browser, name, report, shots, height):
             problems.append(f"broken images: {res['broken']}")
         if res.get("images", 0) == 0:
             problems.append("no image in the page")
-        print(f"{name}: {res.get('images', 0)} images, {len(res.get('broken', []))} broken")
+        if not quiet:
+            print(f"{name}: {res.get('images', 0)} images, {len(res.get('broken', []))} broken")
     return problems
 
 
@@ -162,10 +196,11 @@ def main():
         if os.path.exists(dest):
             shutil.rmtree(dest)
         stdout = run([a.ibvs, *args, "--out", dest])
-        m = re.search(r"^report: (.*report\.html)$", stdout, re.M)
+        m = re.search(r"report: (\S*report\.html)\s*$", stdout, re.M)
         if not m:
             sys.exit(f"render_reports: `ibvs {args[0]}` printed no report path:\n{stdout}")
         reports[name] = m.group(1)
+    control(browser, shots)
     failed = False
     for name, report in reports.items():
         problems = check_report(browser, name, report, shots, a.height)
