@@ -81,7 +81,7 @@ pub struct Band {
 }
 
 /// One plotting area with its axes.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Panel {
     /// Title of the x axis, with its unit.
     pub x_title: String,
@@ -105,24 +105,6 @@ pub struct Panel {
     pub zero_line: bool,
     /// Where the legend goes; `None`: the corner the data leaves emptiest.
     pub legend: Option<SeriesLabelPosition>,
-}
-
-impl Default for Panel {
-    fn default() -> Self {
-        Self {
-            x_title: String::new(),
-            y_title: String::new(),
-            series: Vec::new(),
-            bands: Vec::new(),
-            x_range: None,
-            y_range: None,
-            x_log: false,
-            y_flipped: false,
-            equal_aspect: false,
-            zero_line: false,
-            legend: None,
-        }
-    }
 }
 
 /// A grid of panels with a title.
@@ -199,14 +181,9 @@ fn panel_ranges(p: &Panel, dim: (u32, u32)) -> ((f64, f64), (f64, f64)) {
     let mut xr = p
         .x_range
         .unwrap_or_else(|| range_of(pts().map(|q| q.0), p.x_log));
-    let mut yr = p.y_range.unwrap_or_else(|| {
-        range_of(
-            pts()
-                .map(|q| q.1)
-                .chain(p.zero_line.then_some(0.0).into_iter()),
-            false,
-        )
-    });
+    let mut yr = p
+        .y_range
+        .unwrap_or_else(|| range_of(pts().map(|q| q.1).chain(p.zero_line.then_some(0.0)), false));
     if p.equal_aspect && !p.x_log {
         let w = f64::from(dim.0.saturating_sub(Y_LABEL_AREA + 2 * MARGIN).max(10));
         let h = f64::from(dim.1.saturating_sub(X_LABEL_AREA + 2 * MARGIN + 24).max(10));

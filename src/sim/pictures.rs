@@ -57,14 +57,14 @@ impl Pictures {
     /// Offers the frame rendered at `iteration`; kept when it falls on the spacing.
     pub fn frame(&mut self, iteration: u32, image: &GrayImage) {
         self.last_iteration = Some(iteration);
-        if iteration % self.every.max(1) != 0 {
+        if !iteration.is_multiple_of(self.every.max(1)) {
             return;
         }
         self.frames.push((iteration, image.clone()));
         if self.frames.len() > MAX_KEPT {
             self.every *= 2;
             let every = self.every;
-            self.frames.retain(|(i, _)| i % every == 0);
+            self.frames.retain(|(i, _)| i.is_multiple_of(every));
         }
     }
 

@@ -194,7 +194,8 @@ pub fn sensitivity_plots(
     use super::sensitivity::{Axis, Features4};
     use crate::report::chart::PALETTE;
     type Pick = fn(&Features4) -> f64;
-    let sets: [(&'static str, &str, [(&str, Pick); 2]); 2] = [
+    type Set<'a> = (&'static str, &'a str, [(&'a str, Pick); 2]);
+    let sets: [Set<'_>; 2] = [
         (
             "sensitivity_s",
             "thesis features sx, sy",
