@@ -10,9 +10,12 @@ pub mod backend;
 pub mod control;
 pub mod fast;
 pub mod features;
+#[cfg(feature = "gpu")]
 pub mod gpu;
+#[cfg(feature = "plots")]
 pub mod report;
 pub mod robot;
 pub mod sim;
+#[cfg(feature = "study")]
 pub mod study;
 pub mod vision;

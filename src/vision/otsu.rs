@@ -1,4 +1,4 @@
-//! Otsu's threshold (eq. 2.8/2.9) with exact comparisons, and binarization (REFERENCE.md 2.4-2.5).
+//! Otsu's threshold (eq. 2.8/2.9) with exact comparisons, and binarization (docs/reference.md 2.4-2.5).
 
 use super::VisionError;
 use image::GrayImage;
@@ -11,10 +11,10 @@ use image::GrayImage;
     PartialEq,
     Eq,
     Default,
-    clap::ValueEnum,
     serde::Serialize,
     serde::Deserialize,
 )]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Polarity {
     /// The object is darker than the background: object = `E <= t` (the thesis' case).
