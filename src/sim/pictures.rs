@@ -1,9 +1,10 @@
 //! What a run keeps for its pictures beyond the log: every few frames for the animation, the
 //! taught object's outline in the image, and the corners the point law sees. Filled by the loop
-//! only when it keeps frames ([`super::RunOptions::skip_frames`] unset); read by
-//! `crate::report`.
+//! only when it keeps frames ([`super::RunOptions::skip_frames`] unset); read by the `report`
+//! module (feature `plots`).
 
 use crate::control::corners::detect_corners;
+use crate::vision::FeatureExtractor;
 use image::GrayImage;
 
 /// At most this many frames are kept for the animation: past it, every other kept frame is
@@ -46,16 +47,47 @@ impl Pictures {
         }
     }
 
-    /// Records the taught view: the projected outline and the taught mask's corners.
-    pub fn teach(&mut self, outline: Vec<[f64; 2]>, mask: Option<&GrayImage>) {
+    /// The corners the point law finds in `image`: the front end's mask (the same one the
+    /// law gets: the front end is deterministic), then the law's corner detector.
+    fn corners(
+        &self,
+        extractor: &mut dyn FeatureExtractor,
+        image: &GrayImage,
+    ) -> Option<Vec<[f64; 2]>> {
+        let tol = self.corner_tolerance?;
+        let stages = extractor.stages(image).ok()?;
+        Some(corners_of(&stages.mask, tol))
+    }
+
+    /// Records the taught view: the projected outline and, for the point law, the corners of
+    /// the taught frame.
+    pub fn teach(
+        &mut self,
+        outline: Vec<[f64; 2]>,
+        extractor: &mut dyn FeatureExtractor,
+        image: &GrayImage,
+    ) {
         self.taught_outline = outline;
-        if let (Some(tol), Some(m)) = (self.corner_tolerance, mask) {
-            self.taught_corners = corners_of(m, tol);
+        if let Some(c) = self.corners(extractor, image) {
+            self.taught_corners = c;
         }
     }
 
-    /// Offers the frame rendered at `iteration`; kept when it falls on the spacing.
-    pub fn frame(&mut self, iteration: u32, image: &GrayImage) {
+    /// Offers the frame rendered at `iteration`: kept when it falls on the spacing, and for
+    /// the point law its corners recorded.
+    pub fn frame(
+        &mut self,
+        iteration: u32,
+        image: &GrayImage,
+        extractor: &mut dyn FeatureExtractor,
+    ) {
+        if let Some(c) = self.corners(extractor, image) {
+            self.corners.push((iteration, c));
+        }
+        self.keep(iteration, image);
+    }
+
+    fn keep(&mut self, iteration: u32, image: &GrayImage) {
         self.last_iteration = Some(iteration);
         if !iteration.is_multiple_of(self.every.max(1)) {
             return;
@@ -65,13 +97,6 @@ impl Pictures {
             self.every *= 2;
             let every = self.every;
             self.frames.retain(|(i, _)| i.is_multiple_of(every));
-        }
-    }
-
-    /// Records the corners of the mask the point law saw at `iteration`.
-    pub fn mask(&mut self, iteration: u32, mask: Option<&GrayImage>) {
-        if let (Some(tol), Some(m)) = (self.corner_tolerance, mask) {
-            self.corners.push((iteration, corners_of(m, tol)));
         }
     }
 }
@@ -85,7 +110,7 @@ mod tests {
         let mut p = Pictures::new(None);
         let img = GrayImage::new(2, 2);
         for it in 0..1000 {
-            p.frame(it, &img);
+            p.keep(it, &img);
         }
         assert!(p.frames.len() <= MAX_KEPT);
         assert!(p.frames.len() > MAX_KEPT / 2);
