@@ -493,8 +493,7 @@ pub fn simulate(
         .teach_frame(extractor, &taught_frame.image, &q_taught)
         .map_err(|e| SimError::Teach { source: e })?;
     let model = servo.camera();
-    let mut pictures =
-        Pictures::new(servo.needs_mask().then_some(sc.control.corner_tolerance_px));
+    let mut pictures = Pictures::new(servo.needs_mask().then_some(sc.control.corner_tolerance_px));
     if !opts.skip_frames {
         let outline = scene.project(&cam_taught, &scene.target);
         let outline = outline.iter().map(|p| [p.x, p.y]).collect();
