@@ -374,7 +374,7 @@ fn annotation(r: &RunResult, name: &str, it: Option<u32>) -> Annotation {
             let row = row_at(r, it);
             a.subtitle = match row {
                 Some(row) => format!("stage {}, iteration {it}, t = {:.2} s", row.stage, row.time),
-                None => format!("iteration {it}: {}", r.reason.detail),
+                None => format!("iteration {it}: stopped ({})", r.reason.cause.label()),
             };
             a.current = row.and_then(|row| measured(&row.features, r.principal));
             if let Some((_, c)) = p.corners.iter().find(|(i, _)| *i == it) {
