@@ -336,8 +336,10 @@ where
     Ok(())
 }
 
-/// The corner of the plot the data leaves emptiest (for the legend): points and the segments
-/// between them, counted in a box of 40 % x 35 % of the plot at each corner.
+/// Where the legend goes: of six places (the four corners, the middle of the top and of the
+/// bottom edge), the one whose box (a third of the plot's width, a quarter of its height)
+/// holds the least data: lines sampled along their segments, each marker counting as much as
+/// a segment. The bands' names stand along the top, so the top places count extra there.
 fn emptiest_corner(p: &Panel, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
     let nx = |x: f64| {
         if p.x_log {
@@ -347,16 +349,21 @@ fn emptiest_corner(p: &Panel, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosi
         }
     };
     let ny = |y: f64| (y - yr.0) / (yr.1 - yr.0);
-    let mut counts = [0usize; 4]; // upper right, upper left, lower right, lower left
-    let mut count = |x: f64, y: f64| {
-        let (right, left) = (x > 0.6, x < 0.4);
-        let (top, bottom) = (y > 0.65, y < 0.35);
-        for (k, hit) in [right && top, left && top, right && bottom, left && bottom]
-            .into_iter()
-            .enumerate()
-        {
-            if hit {
-                counts[k] += 1;
+    use SeriesLabelPosition as L;
+    // (place, x range, y range) in plot fractions.
+    let places = [
+        (L::UpperRight, (0.64, 1.0), (0.74, 1.0)),
+        (L::UpperLeft, (0.0, 0.36), (0.74, 1.0)),
+        (L::UpperMiddle, (0.32, 0.68), (0.74, 1.0)),
+        (L::LowerRight, (0.64, 1.0), (0.0, 0.26)),
+        (L::LowerLeft, (0.0, 0.36), (0.0, 0.26)),
+        (L::LowerMiddle, (0.32, 0.68), (0.0, 0.26)),
+    ];
+    let mut counts = [0usize; 6];
+    let mut count = |x: f64, y: f64, weight: usize| {
+        for (k, (_, (x0, x1), (y0, y1))) in places.iter().enumerate() {
+            if (*x0..=*x1).contains(&x) && (*y0..=*y1).contains(&y) {
+                counts[k] += weight;
             }
         }
     };
@@ -367,32 +374,36 @@ fn emptiest_corner(p: &Panel, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosi
             .filter(|q| finite(q) && (!p.x_log || q.0 > 0.0))
             .map(|q| (nx(q.0), ny(q.1)))
             .collect();
-        for w in pts.windows(2) {
-            for k in 0..8 {
-                let t = f64::from(k) / 8.0;
-                count(
-                    w[0].0 + t * (w[1].0 - w[0].0),
-                    w[0].1 + t * (w[1].1 - w[0].1),
-                );
+        match s.style {
+            Style::Line | Style::Dashed | Style::LineDots => {
+                for w in pts.windows(2) {
+                    for k in 0..8 {
+                        let t = f64::from(k) / 8.0;
+                        count(
+                            w[0].0 + t * (w[1].0 - w[0].0),
+                            w[0].1 + t * (w[1].1 - w[0].1),
+                            1,
+                        );
+                    }
+                }
+                if let Some(l) = pts.last() {
+                    count(l.0, l.1, 1);
+                }
+            }
+            Style::Circles | Style::Crosses | Style::Triangles => {
+                for q in &pts {
+                    count(q.0, q.1, 8);
+                }
             }
         }
-        if let Some(l) = pts.last() {
-            count(l.0, l.1);
+    }
+    if !p.bands.is_empty() {
+        for k in 0..3 {
+            counts[k] += 4;
         }
     }
-    // The bands' names stand along the top: a legend there would cover one.
-    if !p.bands.is_empty() {
-        counts[0] += 4;
-        counts[1] += 4;
-    }
-    let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
-    [
-        SeriesLabelPosition::UpperRight,
-        SeriesLabelPosition::UpperLeft,
-        SeriesLabelPosition::LowerRight,
-        SeriesLabelPosition::LowerLeft,
-    ][best]
-        .clone()
+    let best = (0..places.len()).min_by_key(|&k| counts[k]).unwrap_or(0);
+    places[best].0.clone()
 }
 
 /// A number for a tick label: rounded to what a tick needs, without trailing zeros.
