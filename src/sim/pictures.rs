@@ -3,7 +3,7 @@
 //! only when it keeps frames ([`super::RunOptions::skip_frames`] unset); read by the `report`
 //! module (feature `plots`).
 
-use crate::control::corners::detect_corners;
+use crate::features::corners::detect_corners;
 use crate::vision::FeatureExtractor;
 use image::GrayImage;
 
