@@ -7,9 +7,9 @@
 //! different corner count (5 found where 4 were taught, Table 5-4) stops the law with
 //! [`ControlError::CornerCountMismatch`].
 
-use crate::features::corners::{Pt, detect_corners};
 use super::law::{saturate, servo, twist_of};
 use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
+use crate::features::corners::{Pt, detect_corners};
 use crate::features::points::interaction as point_interaction;
 use nalgebra::{DMatrix, DVector, Vector6};
 

@@ -346,4 +346,89 @@ mod tests {
             assert!(dir.path().join(format!("{stem}.png")).is_file());
         }
     }
+
+    fn assert_labelled(dir: &Path, stem: &str, wants: &[&str]) {
+        let texts = svg_texts(&std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap());
+        for want in wants {
+            assert!(
+                texts.iter().any(|t| t == want),
+                "{stem}: {want} missing: {texts:?}"
+            );
+        }
+        let numbers = texts.iter().filter(|t| t.parse::<f64>().is_ok()).count();
+        assert!(numbers >= 6, "{stem}: {numbers} tick values: {texts:?}");
+        assert!(dir.join(format!("{stem}.png")).is_file());
+    }
+
+    #[test]
+    fn sensitivity_plots_show_ours_beside_the_thesis() {
+        let r = crate::study::sensitivity::measure(&Default::default(), "cmd").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let plots = sensitivity_plots(&r, dir.path()).unwrap();
+        assert_eq!(plots.len(), 2);
+        let axes = [
+            "rotation about the camera's x axis (deg)",
+            "rotation about the camera's y axis (deg)",
+            "error against the fronto-parallel view (unitless)",
+        ];
+        let mut s = axes.to_vec();
+        s.extend([
+            "e_sx (ours)",
+            "e_sx (thesis Table 3-1)",
+            "e_sy (ours)",
+            "e_sy (thesis Table 3-1)",
+        ]);
+        assert_labelled(dir.path(), "sensitivity_s", &s);
+        let mut p = axes.to_vec();
+        p.extend([
+            "e_Px (ours)",
+            "e_Px (thesis Table 3-1)",
+            "e_Py (ours)",
+            "e_Py (thesis Table 3-1)",
+        ]);
+        assert_labelled(dir.path(), "sensitivity_p", &p);
+    }
+
+    #[test]
+    fn the_comparison_plot_names_each_view() {
+        use crate::study::compare::{CompareReport, View};
+        let view = |dx: f64, n: usize| View {
+            corners: Ok((0..n)
+                .map(|k| {
+                    let a = k as f64 * std::f64::consts::TAU / n as f64;
+                    [dx + 50.0 * a.cos(), 40.0 * a.sin()]
+                })
+                .collect()),
+            moments: [dx, 0.0, 5000.0, 0.1, 0.1, 0.0],
+        };
+        let r = CompareReport {
+            command: "cmd".into(),
+            scenario: "occlusion".into(),
+            desired: view(0.0, 4),
+            regular: view(-200.0, 4),
+            occluded: View {
+                corners: Err("no mask".into()),
+                ..view(-190.0, 5)
+            },
+            regular_corner_errors: Ok(vec![]),
+            occluded_corner_errors: Err("count".into()),
+            regular_moment_errors: [0.0; 6],
+            occluded_moment_errors: [0.0; 6],
+            runs: vec![],
+        };
+        let dir = tempfile::tempdir().unwrap();
+        compare_plots(&r, dir.path()).unwrap();
+        assert_labelled(
+            dir.path(),
+            "views",
+            &[
+                "ibvs compare occlusion: corners and centroids the two methods see",
+                "x from the principal point (px)",
+                "y from the principal point (px, downwards)",
+                "taught view s_d: 4 corners",
+                "initial view s_c1, no occluder: 4 corners",
+                "initial view s_c2, occluded: centroid",
+            ],
+        );
+    }
 }
