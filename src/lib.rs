@@ -20,6 +20,8 @@ pub mod fast;
 pub mod features;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+#[cfg(feature = "plots")]
+pub mod report;
 pub mod robot;
 pub mod servo;
 pub mod sim;

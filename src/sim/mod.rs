@@ -8,6 +8,7 @@
 mod error;
 #[cfg(feature = "plots")]
 pub mod output;
+pub mod pictures;
 pub mod render;
 pub mod run;
 pub mod scenario;

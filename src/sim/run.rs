@@ -9,6 +9,7 @@
 //! [`simulate`] returns everything in memory; `sim::output` (feature `plots`) writes it.
 
 use super::SimError;
+use super::pictures::Pictures;
 use super::render::{Frame, Scene, render};
 use super::scenario::{PoseFrame, Scenario, Source};
 use super::target;
@@ -136,6 +137,8 @@ pub struct RunResult {
     pub taught_position: [f64; 3],
     /// Joint values at the taught pose and at the start.
     pub taught_joints: Vec<f64>,
+    /// What the pictures need beyond the log (empty when frames are skipped).
+    pub pictures: Pictures,
 }
 
 /// The JSON summary of a run.
@@ -511,6 +514,12 @@ pub fn simulate(
             source: Box::new(e),
         })?;
     let model = servo.camera();
+    let mut pictures = Pictures::new(servo.needs_mask().then_some(sc.control.corner_tolerance_px));
+    if !opts.skip_frames {
+        let outline = scene.project(&cam_taught, &scene.target);
+        let outline = outline.iter().map(|p| [p.x, p.y]).collect();
+        pictures.teach(outline, extractor, &taught_frame.image);
+    }
 
     let mut q = q_initial;
     let cap = opts.max_iterations.unwrap_or(sc.sim.max_iterations);
@@ -538,6 +547,9 @@ pub fn simulate(
         let cam = fk(servo.chain(), &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
+        if !opts.skip_frames {
+            pictures.frame(it, &frame.image, extractor);
+        }
         let pe = pose_error_nearest(&cam, &taught_poses);
         let tick = servo.step(extractor, &frame.image, &q);
         if let Some(depth) = tick.depth {
@@ -646,6 +658,7 @@ pub fn simulate(
         ],
         taught_position: p3(&cam_taught.translation.vector),
         taught_joints: q_taught,
+        pictures,
     })
 }
 
