@@ -24,7 +24,9 @@ fn frame(w: u32, h: u32) -> GrayImage {
 fn benches(c: &mut Criterion) {
     let img = frame(640, 480);
     for isa in Isa::supported() {
-        let mut fast = FastExtractor::new(640, 480, Params::default()).with_isa(isa);
+        let mut fast = FastExtractor::new(640, 480, Params::default())
+            .with_isa(isa)
+            .unwrap();
         c.bench_function(&format!("fast extract 640x480 {isa:?}"), |b| {
             b.iter(|| fast.extract(black_box(&img)).unwrap())
         });

@@ -113,7 +113,9 @@ fn frame(w: u32, h: u32, kind: Kind, seed: u64) -> GrayImage {
 
 /// Every output of the fast path equals the reference's, errors included.
 fn check(img: &GrayImage, params: Params, isa: Isa) -> Result<(), TestCaseError> {
-    let mut fast = FastExtractor::with_params(params).with_isa(isa);
+    let mut fast = FastExtractor::with_params(params)
+        .with_isa(isa)
+        .expect("a supported instruction set");
     prop_assert_eq!(fast.isa(), isa, "instruction set in use");
     let mut reference = ReferenceExtractor { params };
     let (f, r) = (fast.stages(img), reference.stages(img));
@@ -195,6 +197,24 @@ fn fast_equals_reference_on_held_out_640x480_frames() {
         let img = frame(640, 480, kind, seed);
         for isa in Isa::supported() {
             check(&img, Params::default(), isa).unwrap();
+        }
+    }
+}
+
+/// Asking for an instruction set is an error exactly when the CPU lacks it (no silent downgrade).
+#[test]
+fn an_instruction_set_the_cpu_lacks_is_an_error() {
+    for isa in Isa::ALL {
+        let r = FastExtractor::with_params(Params::default()).with_isa(isa);
+        match r {
+            Ok(f) => {
+                assert!(isa.is_supported(), "{isa:?} accepted but not supported");
+                assert_eq!(f.isa(), isa);
+            }
+            Err(e) => {
+                assert!(!isa.is_supported(), "{isa:?} refused but supported");
+                assert!(e.to_string().contains(isa.name()), "{e}");
+            }
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use anyhow::Context;
 use ibvs::backend::{self, BackendKind};
+use ibvs::fast::{FastExtractor, Isa};
 use ibvs::gpu::{GpuContext, GpuExtractor};
 use ibvs::vision::{
     self, FeatureExtractor, GainTable, Params, binarize, close, enhance, histogram, open_mask,
@@ -28,9 +29,23 @@ pub struct Args {
     /// Frames per GPU submission in the batched run.
     #[arg(long, default_value_t = ibvs::gpu::DEFAULT_BATCH)]
     batch: usize,
+    /// Instruction set of the fast CPU path (`baseline`, `avx2`, `avx512`; default: the
+    /// detected one). One the CPU lacks is an error.
+    #[arg(long, value_parser = parse_isa)]
+    isa: Option<Isa>,
     /// Prints JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+fn parse_isa(s: &str) -> Result<Isa, String> {
+    Isa::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Isa::ALL.iter().map(|i| i.name()).collect();
+        format!(
+            "unknown instruction set {s:?} (one of: {})",
+            names.join(", ")
+        )
+    })
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -54,11 +69,14 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 struct Report {
     backend: String,
     adapter: Option<String>,
+    /// The fast CPU path's instruction set (`None` for the other backends).
+    isa: Option<&'static str>,
     width: u32,
     height: u32,
     frames: usize,
     batch: usize,
-    /// Median per-stage milliseconds.
+    /// Per-stage milliseconds (the fast CPU path: the best of `frames` runs; the others: the
+    /// median of a few).
     stages_ms: Vec<(String, f64)>,
     /// Median single-frame latency (upload to moments), milliseconds.
     latency_ms: f64,
@@ -155,8 +173,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         _ => None,
     };
+    anyhow::ensure!(
+        args.isa.is_none() || (gpu.is_none() && args.backend != BackendKind::Reference),
+        "--isa chooses the kernels of the fast CPU path (--backend cpu), not of this backend"
+    );
     let mut reports = Vec::new();
     for (w, h) in sizes {
+        let mut isa = None;
         let frames: Vec<GrayImage> = (0..args.frames as u64).map(|s| frame(w, h, s)).collect();
         let (mut ex, adapter, stages_ms): (Box<dyn FeatureExtractor>, _, _) = match &gpu {
             Some(ctx) => {
@@ -168,20 +191,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .collect();
                 (Box::new(g), Some(ctx.describe()), st)
             }
+            None if args.backend == BackendKind::Reference => {
+                let st = cpu_stages(&frames[0], &params, 3.min(args.frames))?;
+                (backend::open(args.backend, params)?.extractor, None, st)
+            }
+            // The fast CPU path (`auto` has already fallen back without probing the GPU again).
             None => {
-                // Per-stage times exist for the reference (its stages are separate passes); the
-                // fast path fuses them, so only its whole-frame times are reported.
-                let st = if args.backend == BackendKind::Reference {
-                    cpu_stages(&frames[0], &params, 3.min(args.frames))?
-                } else {
-                    Vec::new()
-                };
-                // `auto` has already fallen back: open the CPU path without probing the GPU again.
-                let kind = match args.backend {
-                    BackendKind::Auto => BackendKind::Cpu,
-                    k => k,
-                };
-                (backend::open(kind, params)?.extractor, None, st)
+                let mut fast = FastExtractor::with_params(params);
+                if let Some(isa) = args.isa {
+                    fast = fast.with_isa(isa).context("--isa")?;
+                }
+                isa = Some(fast.isa().name());
+                let st = fast.stage_times(&frames[0], args.frames)?;
+                let st = st
+                    .into_iter()
+                    .map(|(n, d)| (n.to_string(), ms(d)))
+                    .collect();
+                (Box::new(fast), None, st)
             }
         };
         // Warm-up (buffers for this size, caches), then one frame at a time.
@@ -195,6 +221,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         reports.push(Report {
             backend: ex.name().to_string(),
             adapter,
+            isa,
             width: w,
             height: h,
             frames: args.frames,
@@ -211,14 +238,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     for r in &reports {
         println!(
-            "{} {}x{}{}",
+            "{} {}x{}{}{}",
             r.backend,
             r.width,
             r.height,
             r.adapter
                 .as_ref()
                 .map(|a| format!(" on {a}"))
-                .unwrap_or_default()
+                .unwrap_or_default(),
+            r.isa.map(|i| format!(" ({i} kernels)")).unwrap_or_default()
         );
         for (name, t) in &r.stages_ms {
             println!("  {name:<22} {t:>10.3} ms");

@@ -2,9 +2,11 @@
 
 use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
-use ibvs::fast::{FrameProcessor, Observation};
-use ibvs::vision::{Params, Polarity, VisionError};
+use ibvs::fast::{FramePool, FrameProcessor, Observation};
+use ibvs::features::FeatureError;
+use ibvs::vision::{Params, Polarity, RawMoments, VisionError};
 use std::io::{self, BufRead, BufReader, ErrorKind, Read, Write};
+use std::num::NonZeroUsize;
 use std::time::Instant;
 
 /// How frames are laid out on stdin.
@@ -41,6 +43,11 @@ pub struct Args {
     /// The object is lighter than the background (default: darker).
     #[arg(long)]
     pub light: bool,
+    /// Frames processed at once, each on its own thread, output still in frame order
+    /// (default: the machine's cores; 1 with a GPU backend). 1 processes every frame on the
+    /// main thread.
+    #[arg(long)]
+    pub threads: Option<NonZeroUsize>,
 }
 
 /// What reading one frame gave.
@@ -148,53 +155,122 @@ fn read_pgm(
     Ok(Read1::Frame)
 }
 
-/// One frame's JSON line.
-fn json_line(index: u64, r: &Result<Observation, VisionError>) -> serde_json::Value {
-    use serde_json::json;
-    let obs = match r {
-        Err(e) => return json!({ "index": index, "lost": true, "reason": e.to_string() }),
-        Ok(o) => o,
-    };
-    let m = &obs.moments;
-    let mut moments = serde_json::Map::new();
-    for (p, q) in [
-        (0, 0),
-        (1, 0),
-        (0, 1),
-        (2, 0),
-        (1, 1),
-        (0, 2),
-        (3, 0),
-        (2, 1),
-        (1, 2),
-        (0, 3),
-    ] {
-        // Exact integers: a JSON number up to 2^64, a decimal string beyond (huge frames only).
-        let v = m.get(p, q);
-        let v =
-            u64::try_from(v).map_or_else(|_| serde_json::Value::String(v.to_string()), Into::into);
-        moments.insert(format!("m{p}{q}"), v);
-    }
-    if m.area() == 0 {
-        return json!({
-            "index": index, "lost": true, "reason": VisionError::NoObject.to_string(),
-            "threshold": obs.threshold, "moments": moments,
-        });
-    }
-    match &obs.features {
-        Ok(f) => json!({
-            "index": index, "lost": false, "threshold": obs.threshold, "moments": moments,
-            "features": { "xg": f.xg, "yg": f.yg, "a": f.area, "alpha": f.alpha, "sx": f.sx, "sy": f.sy },
-        }),
-        Err(e) => json!({
-            "index": index, "lost": false, "threshold": obs.threshold, "moments": moments,
-            "features": null, "features_error": e.to_string(),
-        }),
+/// A value serialized through its `Display` (written straight into the output, no `String`).
+struct Shown<'a, T: std::fmt::Display>(&'a T);
+
+impl<T: std::fmt::Display> serde::Serialize for Shown<'_, T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self.0)
     }
 }
 
+/// The moments of a line: exact integers, a JSON number up to 2^64 and a decimal string beyond
+/// (huge frames only).
+struct MomentsJson<'a>(&'a RawMoments);
+
+impl serde::Serialize for MomentsJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        // The keys in sorted order, as a JSON object with sorted keys has always been written.
+        const KEYS: [(&str, usize, usize); 10] = [
+            ("m00", 0, 0),
+            ("m01", 0, 1),
+            ("m02", 0, 2),
+            ("m03", 0, 3),
+            ("m10", 1, 0),
+            ("m11", 1, 1),
+            ("m12", 1, 2),
+            ("m20", 2, 0),
+            ("m21", 2, 1),
+            ("m30", 3, 0),
+        ];
+        let mut map = s.serialize_map(Some(KEYS.len()))?;
+        for (key, p, q) in KEYS {
+            let v = self.0.get(p, q);
+            match u64::try_from(v) {
+                Ok(v) => map.serialize_entry(key, &v)?,
+                Err(_) => map.serialize_entry(key, &Shown(&v))?,
+            }
+        }
+        map.end()
+    }
+}
+
+/// The thesis' features of a line.
+#[derive(serde::Serialize)]
+struct FeaturesJson {
+    a: f64,
+    alpha: f64,
+    sx: f64,
+    sy: f64,
+    xg: f64,
+    yg: f64,
+}
+
+/// One frame's JSON line, fields in sorted order; absent fields are left out.
+#[derive(serde::Serialize)]
+struct Line<'a> {
+    /// `Some(None)`: `"features": null`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    features: Option<Option<FeaturesJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    features_error: Option<Shown<'a, FeatureError>>,
+    index: u64,
+    lost: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    moments: Option<MomentsJson<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<Shown<'a, VisionError>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    threshold: Option<u8>,
+}
+
+/// One frame's JSON line.
+fn json_line(index: u64, r: &Result<Observation, VisionError>) -> Line<'_> {
+    let mut line = Line {
+        features: None,
+        features_error: None,
+        index,
+        lost: true,
+        moments: None,
+        reason: None,
+        threshold: None,
+    };
+    let obs = match r {
+        Err(e) => {
+            line.reason = Some(Shown(e));
+            return line;
+        }
+        Ok(o) => o,
+    };
+    line.moments = Some(MomentsJson(&obs.moments));
+    line.threshold = Some(obs.threshold);
+    if obs.moments.area() == 0 {
+        line.reason = Some(Shown(&VisionError::NoObject));
+        return line;
+    }
+    line.lost = false;
+    match &obs.features {
+        Ok(f) => {
+            line.features = Some(Some(FeaturesJson {
+                a: f.area,
+                alpha: f.alpha,
+                sx: f.sx,
+                sy: f.sy,
+                xg: f.xg,
+                yg: f.yg,
+            }));
+        }
+        Err(e) => {
+            line.features = Some(None);
+            line.features_error = Some(Shown(e));
+        }
+    }
+    line
+}
+
 /// Writes a line; `Ok(false)` when stdout was closed by the reader (the stream ends quietly).
-fn write_line(out: &mut impl Write, line: &serde_json::Value) -> anyhow::Result<bool> {
+fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<bool> {
     let res = serde_json::to_writer(&mut *out, line)
         .map_err(io::Error::from)
         .and_then(|()| out.write_all(b"\n"))
@@ -203,6 +279,15 @@ fn write_line(out: &mut impl Write, line: &serde_json::Value) -> anyhow::Result<
         Ok(()) => Ok(true),
         Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(false),
         Err(e) => Err(e).context("writing stdout"),
+    }
+}
+
+/// The backend kind that opened `name` (for the pool's workers, after `auto` has chosen).
+fn kind_of(name: &str) -> BackendKind {
+    match name {
+        "gpu" => BackendKind::Gpu,
+        "cpu-reference" => BackendKind::Reference,
+        _ => BackendKind::Cpu,
     }
 }
 
@@ -228,37 +313,68 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(n) = &opened.notice {
         eprintln!("{n}");
     }
-    let mut proc = FrameProcessor::new(opened.extractor, args.width, args.height)?;
+    let kind = kind_of(opened.extractor.name());
+    let threads = match args.threads {
+        Some(n) => n,
+        // One GPU serves every frame; CPU backends take every core.
+        None if kind == BackendKind::Gpu => NonZeroUsize::MIN,
+        None => std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN),
+    };
+    let (width, height) = (args.width, args.height);
     let stdin = io::stdin();
     // A small buffer: reads of a whole frame bypass it and land in the frame directly.
     let mut input = BufReader::with_capacity(1 << 14, stdin.lock());
     let mut out = io::BufWriter::new(io::stdout().lock());
-    let start = Instant::now();
-    let mut index = 0u64;
-    loop {
+    let mut read_index = 0u64;
+    let mut read = |frame: &mut [u8]| -> anyhow::Result<bool> {
         let status = match args.format {
-            Format::Gray8 => read_gray8(&mut input, proc.frame_mut(), index)?,
-            Format::Pgm => read_pgm(&mut input, proc.frame_mut(), index, args.width, args.height)?,
+            Format::Gray8 => read_gray8(&mut input, frame, read_index)?,
+            Format::Pgm => read_pgm(&mut input, frame, read_index, width, height)?,
         };
-        if let Read1::End = status {
-            break;
-        }
-        let r = proc.process();
+        read_index += 1;
+        Ok(matches!(status, Read1::Frame))
+    };
+    let mut closed = false;
+    let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {
             bail!("frame {index}: {e}");
         }
-        if !write_line(&mut out, &json_line(index, &r))? {
-            return Ok(());
+        closed = !write_line(&mut out, &json_line(index, &r))?;
+        Ok(!closed)
+    };
+    let start = Instant::now();
+    let (frames, backend_name) = if threads.get() == 1 {
+        // One thread: every frame on this one, as a plain loop.
+        let mut proc = FrameProcessor::new(opened.extractor, width, height)?;
+        let mut index = 0u64;
+        while read(proc.frame_mut())? {
+            let r = proc.process();
+            let go_on = emit(index, r)?;
+            index += 1;
+            if !go_on {
+                break;
+            }
         }
-        index += 1;
+        (index, proc.backend().to_string())
+    } else {
+        drop(opened);
+        let mut pool = FramePool::new(threads, width, height, move || {
+            backend::open(kind, params).map(|o| o.extractor)
+        })?;
+        (pool.run(read, emit)?, pool.backend().to_string())
+    };
+    if closed {
+        return Ok(());
     }
     let secs = start.elapsed().as_secs_f64();
-    let fps = if secs > 0.0 { index as f64 / secs } else { 0.0 };
+    let fps = if secs > 0.0 {
+        frames as f64 / secs
+    } else {
+        0.0
+    };
     eprintln!(
-        "stream: {index} frames of {}x{} in {secs:.3} s ({fps:.1} frames/s, backend {})",
-        args.width,
-        args.height,
-        proc.backend()
+        "stream: {frames} frames of {width}x{height} in {secs:.3} s ({fps:.1} frames/s, backend {backend_name}, {threads} thread{})",
+        if threads.get() == 1 { "" } else { "s" }
     );
     Ok(())
 }

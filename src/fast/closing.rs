@@ -10,7 +10,9 @@
 //! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
 //! image are skipped.
 
+use super::decomposed::DecomposedMorph;
 use crate::vision::closing::effective_radius;
+use crate::vision::decompose::disk_decomposition;
 use crate::vision::disk_half_widths;
 
 /// A lattice operation on u8 (max for dilation, min for erosion) and its identity element.
@@ -99,9 +101,81 @@ impl ChordLayout {
     }
 }
 
-/// Disk morphology for one frame size and radius, with every buffer allocated once.
+/// Disk morphology for one frame size and radius, with every buffer allocated once: through the
+/// disk's exact decomposition ([`DecomposedMorph`]) where [`disk_decomposition`] has one, else as
+/// the union of chords.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {
+    width: usize,
+    height: usize,
+    scheme: Scheme,
+}
+
+#[derive(Debug, Clone)]
+enum Scheme {
+    Chords(ChordMorph),
+    Decomposed(DecomposedMorph),
+}
+
+/// Which scheme a [`DiskMorph`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MorphScheme {
+    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows.
+    Chords,
+    /// The Minkowski-sum decomposition of [`crate::vision::decompose`].
+    Decomposed,
+}
+
+impl DiskMorph {
+    /// Prepares the morphology of `width x height` frames with the disk of radius `r`: the
+    /// decomposition where there is one for the radius that matters on this frame, else chords.
+    pub fn new(width: usize, height: usize, r: u32) -> Self {
+        let re = clamped_radius(r, width, height);
+        match (re > 0).then(|| disk_decomposition(re)).flatten() {
+            Some(d) => Self {
+                width,
+                height,
+                scheme: Scheme::Decomposed(DecomposedMorph::new(width, height, re, &d)),
+            },
+            None => Self::chords(width, height, r),
+        }
+    }
+
+    /// The same with the union of chords whatever the radius (for comparisons).
+    pub fn chords(width: usize, height: usize, r: u32) -> Self {
+        Self {
+            width,
+            height,
+            scheme: Scheme::Chords(ChordMorph::new(width, height, r)),
+        }
+    }
+
+    /// The scheme in use.
+    pub fn scheme(&self) -> MorphScheme {
+        match self.scheme {
+            Scheme::Chords(_) => MorphScheme::Chords,
+            Scheme::Decomposed(_) => MorphScheme::Decomposed,
+        }
+    }
+
+    /// The frame size this was made for.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Dilation (`L = Max`) or erosion (`L = Min`) of `src` into `dst` (both `width x height`).
+    #[inline(always)]
+    pub fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
+        match &mut self.scheme {
+            Scheme::Chords(m) => m.apply::<L>(src, dst),
+            Scheme::Decomposed(m) => m.apply::<L>(src, dst),
+        }
+    }
+}
+
+/// The union-of-chords morphology, with every buffer allocated once.
+#[derive(Debug, Clone)]
+struct ChordMorph {
     width: usize,
     height: usize,
     /// Rows above and below that take part: `min(r, height - 1)`.
@@ -191,9 +265,9 @@ pub(crate) fn border_sources(
     }
 }
 
-impl DiskMorph {
+impl ChordMorph {
     /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
-    pub fn new(width: usize, height: usize, r: u32) -> Self {
+    fn new(width: usize, height: usize, r: u32) -> Self {
         let ChordLayout {
             dmax,
             widths,
@@ -220,11 +294,6 @@ impl DiskMorph {
             push_slot: 0,
             pop_slot: 0,
         }
-    }
-
-    /// The frame size this was made for.
-    pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
     }
 
     /// Fills the ring slot of frame row `z` with the row's maximum over every chord width.
@@ -292,7 +361,7 @@ impl DiskMorph {
 
     /// Dilation (`L = Max`) or erosion (`L = Min`) of `src` into `dst` (both `width x height`).
     #[inline(always)]
-    pub fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
+    fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
         let (w, h) = (self.width, self.height);
         debug_assert_eq!(src.len(), w * h);
         debug_assert_eq!(dst.len(), w * h);
@@ -407,7 +476,7 @@ mod tests {
             (20, 30, 40),
         ] {
             let img = pseudo_random(w, h, w * 31 + h + r);
-            let mut m = DiskMorph::new(w as usize, h as usize, r);
+            let mut m = DiskMorph::chords(w as usize, h as usize, r);
             let mut out = vec![0u8; (w * h) as usize];
             m.apply::<Max>(img.as_raw(), &mut out);
             assert_eq!(

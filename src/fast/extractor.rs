@@ -8,10 +8,11 @@ use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
 use super::speckle::BitDiskMorph;
 use crate::vision::{
-    FeatureExtractor, FrameResult, GainTable, Params, Stages, VisionError, check_size,
+    FeatureExtractor, FrameResult, GainTable, Params, RawMoments, Stages, VisionError, check_size,
     otsu_threshold,
 };
 use image::GrayImage;
+use std::time::{Duration, Instant};
 
 /// The instruction set the kernels were compiled for, chosen once at run time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,6 +29,20 @@ pub enum Isa {
 impl Isa {
     /// Every instruction set, from the baseline up.
     pub const ALL: [Isa; 3] = [Isa::Baseline, Isa::Avx2, Isa::Avx512];
+
+    /// The name used on the command line and in reports: `baseline`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// The instruction set of [`Isa::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Isa::ALL.into_iter().find(|i| i.name() == name)
+    }
 
     /// Whether this CPU runs the kernels of `self`.
     pub fn is_supported(self) -> bool {
@@ -72,6 +87,15 @@ impl Isa {
     }
 }
 
+/// An instruction set was asked for that this CPU does not have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "this CPU does not support the {} kernels (it supports: {})",
+    .0.name(),
+    Isa::supported().map(Isa::name).collect::<Vec<_>>().join(", ")
+)]
+pub struct UnsupportedIsa(pub Isa);
+
 /// Every buffer of one frame size.
 #[derive(Debug, Clone)]
 struct Buffers {
@@ -111,25 +135,85 @@ impl Buffers {
 struct Outcome {
     gain: GainTable,
     threshold: u8,
+    moments: RawMoments,
 }
+
+/// Marks the end of each stage of [`run_frame`]: a no-op, or the clock of
+/// [`FastExtractor::stage_times`].
+trait Clock {
+    fn mark(&mut self, stage: &'static str);
+}
+
+/// No timing (every frame but those of [`FastExtractor::stage_times`]).
+struct NoClock;
+
+impl Clock for NoClock {
+    #[inline(always)]
+    fn mark(&mut self, _: &'static str) {}
+}
+
+/// The time since the previous mark, per stage.
+struct StageClock {
+    last: Instant,
+    times: Vec<(&'static str, Duration)>,
+}
+
+impl Clock for StageClock {
+    fn mark(&mut self, stage: &'static str) {
+        let now = Instant::now();
+        self.times.push((stage, now - self.last));
+        self.last = now;
+    }
+}
+
+/// The stages [`FastExtractor::stage_times`] reports, in order.
+pub const STAGES: [&str; 8] = [
+    "pixel sum",
+    "closing: dilate",
+    "closing: erode",
+    "histogram of I + C",
+    "otsu",
+    "binarize",
+    "speckle opening",
+    "moments",
+];
 
 /// The whole pipeline on one frame; `#[inline(always)]` so that each instruction-set wrapper
 /// compiles every kernel for its own target features.
 #[inline(always)]
-fn run_frame(b: &mut Buffers, params: &Params, px: &[u8]) -> Result<Outcome, VisionError> {
-    let gain = gain_table(pixel_sum(px), px.len() as u64)?;
+fn run_frame<C: Clock>(
+    b: &mut Buffers,
+    params: &Params,
+    px: &[u8],
+    clock: &mut C,
+) -> Result<Outcome, VisionError> {
+    let sum = pixel_sum(px);
+    clock.mark(STAGES[0]);
+    let gain = gain_table(sum, px.len() as u64)?;
     b.close.apply::<Max>(px, &mut b.dilated);
+    clock.mark(STAGES[1]);
     b.close.apply::<Min>(&b.dilated, &mut b.closed);
+    clock.mark(STAGES[2]);
     b.hist.count(px, &b.closed);
+    clock.mark(STAGES[3]);
     let threshold = otsu_threshold(&b.hist.enhanced(&gain))?;
     let limit = object_limit(&gain, threshold);
+    clock.mark(STAGES[4]);
     binarize_bits(px, &b.closed, limit, params.polarity, &mut b.binary);
+    clock.mark(STAGES[5]);
     if params.speckle_radius == 0 {
         b.mask.words_mut().copy_from_slice(b.binary.words());
     } else {
         b.speckle.open(&b.binary, &mut b.eroded, &mut b.mask);
     }
-    Ok(Outcome { gain, threshold })
+    clock.mark(STAGES[6]);
+    let moments = b.power_sums.moments(&b.mask);
+    clock.mark(STAGES[7]);
+    Ok(Outcome {
+        gain,
+        threshold,
+        moments,
+    })
 }
 
 /// [`run_frame`] compiled for AVX2.
@@ -138,12 +222,13 @@ fn run_frame(b: &mut Buffers, params: &Params, px: &[u8]) -> Result<Outcome, Vis
 /// The CPU must support AVX2, BMI1/2, POPCNT and LZCNT.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2,popcnt,lzcnt")]
-unsafe fn run_frame_avx2(
+unsafe fn run_frame_avx2<C: Clock>(
     b: &mut Buffers,
     params: &Params,
     px: &[u8],
+    clock: &mut C,
 ) -> Result<Outcome, VisionError> {
-    run_frame(b, params, px)
+    run_frame(b, params, px, clock)
 }
 
 /// [`run_frame`] compiled for AVX-512 (the compiler's vectors become 64 bytes wide).
@@ -154,12 +239,13 @@ unsafe fn run_frame_avx2(
 #[target_feature(
     enable = "avx2,bmi1,bmi2,popcnt,lzcnt,avx512f,avx512bw,avx512vl,avx512dq,avx512vbmi"
 )]
-unsafe fn run_frame_avx512(
+unsafe fn run_frame_avx512<C: Clock>(
     b: &mut Buffers,
     params: &Params,
     px: &[u8],
+    clock: &mut C,
 ) -> Result<Outcome, VisionError> {
-    run_frame(b, params, px)
+    run_frame(b, params, px, clock)
 }
 
 /// The fast CPU front end (docs/reference.md 2): closing by the union of chords, fused gain and
@@ -203,13 +289,13 @@ impl FastExtractor {
         }
     }
 
-    /// Uses the kernels of `isa` if this CPU supports it, else keeps the detected ones (for
-    /// comparing instruction sets).
-    pub fn with_isa(mut self, isa: Isa) -> Self {
-        if isa.is_supported() {
-            self.isa = isa;
+    /// Uses the kernels of `isa`; an error if this CPU lacks it (never a silent downgrade).
+    pub fn with_isa(mut self, isa: Isa) -> Result<Self, UnsupportedIsa> {
+        if !isa.is_supported() {
+            return Err(UnsupportedIsa(isa));
         }
-        self
+        self.isa = isa;
+        Ok(self)
     }
 
     /// The instruction set in use.
@@ -230,11 +316,12 @@ impl FastExtractor {
         self.buffers.insert(b)
     }
 
-    fn run(
+    fn run<C: Clock>(
         &mut self,
         width: u32,
         height: u32,
         px: &[u8],
+        clock: &mut C,
     ) -> Result<(Outcome, &Buffers), VisionError> {
         check_size(width, height)?;
         let expected = width as usize * height as usize;
@@ -251,11 +338,11 @@ impl FastExtractor {
         let out = match isa {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Isa::Avx2` is only chosen when the CPU reports every feature it enables.
-            Isa::Avx2 => unsafe { run_frame_avx2(b, &params, px) },
+            Isa::Avx2 => unsafe { run_frame_avx2(b, &params, px, clock) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Isa::Avx512` is only chosen when the CPU reports every feature it enables.
-            Isa::Avx512 => unsafe { run_frame_avx512(b, &params, px) },
-            _ => run_frame(b, &params, px),
+            Isa::Avx512 => unsafe { run_frame_avx512(b, &params, px, clock) },
+            _ => run_frame(b, &params, px, clock),
         }?;
         Ok((out, b))
     }
@@ -267,12 +354,37 @@ impl FastExtractor {
         height: u32,
         pixels: &[u8],
     ) -> Result<FrameResult, VisionError> {
-        let (out, b) = self.run(width, height, pixels)?;
+        let (out, _) = self.run(width, height, pixels, &mut NoClock)?;
         Ok(FrameResult {
             sum: out.gain.sum,
             threshold: out.threshold,
-            moments: b.power_sums.moments(&b.mask),
+            moments: out.moments,
         })
+    }
+
+    /// The best (lowest) time of each stage of [`STAGES`] over `reps` runs of `frame` (at least
+    /// one), with this extractor's kernels (a frame that fails gives its error). The lowest is
+    /// the time least disturbed by other work on the machine.
+    pub fn stage_times(
+        &mut self,
+        frame: &GrayImage,
+        reps: usize,
+    ) -> Result<Vec<(&'static str, Duration)>, VisionError> {
+        let mut runs: Vec<Vec<(&'static str, Duration)>> = Vec::new();
+        for _ in 0..reps.max(1) {
+            let mut clock = StageClock {
+                last: Instant::now(),
+                times: Vec::with_capacity(STAGES.len()),
+            };
+            self.run(frame.width(), frame.height(), frame.as_raw(), &mut clock)?;
+            runs.push(clock.times);
+        }
+        Ok((0..STAGES.len())
+            .map(|k| {
+                let best = runs.iter().map(|r| r[k].1).min().unwrap_or_default();
+                (runs[0][k].0, best)
+            })
+            .collect())
     }
 }
 
@@ -286,7 +398,7 @@ impl FeatureExtractor for FastExtractor {
     }
 
     fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError> {
-        let (out, b) = self.run(frame.width(), frame.height(), frame.as_raw())?;
+        let (out, b) = self.run(frame.width(), frame.height(), frame.as_raw(), &mut NoClock)?;
         let (w, h) = (frame.width(), frame.height());
         let closed =
             GrayImage::from_raw(w, h, b.closed.clone()).ok_or(VisionError::EmptyImage {

@@ -6,20 +6,23 @@
 //! [`otsu`] (the reference's exact threshold, then a bit-packed mask), [`speckle`] (the opening on
 //! 64 pixels per word), [`moments`] (exact moments from run lengths). [`FastExtractor`] runs them
 //! with buffers made once per frame size, and [`FrameProcessor`] turns frames into threshold,
-//! moments and thesis features on any backend.
+//! moments and thesis features on any backend; [`FramePool`] does that on several threads.
 
 pub mod closing;
+pub mod decomposed;
 pub mod extractor;
 pub mod gain;
 pub mod mask;
 pub mod moments;
 pub mod otsu;
+pub mod pool;
 pub mod processor;
 pub mod speckle;
 
-pub use extractor::{FastExtractor, Isa};
+pub use extractor::{FastExtractor, Isa, STAGES, UnsupportedIsa};
 pub use gain::gain_table;
 pub use mask::BitMask;
 pub use moments::{moments_of_bits, prefix_power_sums};
 pub use otsu::object_limit;
+pub use pool::FramePool;
 pub use processor::{FrameProcessor, Observation};
