@@ -2,7 +2,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ibvs::fast::closing::{DiskMorph, Max, Min};
-use ibvs::fast::{FastExtractor, Isa};
+use ibvs::fast::{FastExtractor, Isa, MorphScheme};
 use ibvs::vision::{FeatureExtractor, Params};
 use image::{GrayImage, Luma};
 use std::hint::black_box;

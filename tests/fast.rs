@@ -3,7 +3,7 @@
 //! 640x480 frames, with the kernels of every instruction set the CPU has; and in steady state it
 //! allocates nothing.
 
-use ibvs::fast::{FastExtractor, FrameProcessor, Isa};
+use ibvs::fast::{FastExtractor, FrameProcessor, Isa, MorphScheme};
 use ibvs::vision::{self, FeatureExtractor, Params, Polarity, ReferenceExtractor};
 use image::{GrayImage, Luma};
 use proptest::prelude::*;
@@ -113,9 +113,23 @@ fn frame(w: u32, h: u32, kind: Kind, seed: u64) -> GrayImage {
 
 /// Every output of the fast path equals the reference's, errors included.
 fn check(img: &GrayImage, params: Params, isa: Isa) -> Result<(), TestCaseError> {
+    for closing in MorphScheme::ALL {
+        check_with(img, params, isa, closing)?;
+    }
+    Ok(())
+}
+
+/// [`check`] with one closing scheme.
+fn check_with(
+    img: &GrayImage,
+    params: Params,
+    isa: Isa,
+    closing: MorphScheme,
+) -> Result<(), TestCaseError> {
     let mut fast = FastExtractor::with_params(params)
         .with_isa(isa)
-        .expect("a supported instruction set");
+        .expect("a supported instruction set")
+        .with_closing(closing);
     prop_assert_eq!(fast.isa(), isa, "instruction set in use");
     let mut reference = ReferenceExtractor { params };
     let (f, r) = (fast.stages(img), reference.stages(img));

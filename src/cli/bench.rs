@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use ibvs::backend::{self, BackendKind};
-use ibvs::fast::{FastExtractor, Isa};
+use ibvs::fast::{FastExtractor, Isa, MorphScheme};
 use ibvs::gpu::{GpuContext, GpuExtractor};
 use ibvs::vision::{
     self, FeatureExtractor, GainTable, Params, binarize, close, enhance, histogram, open_mask,
@@ -33,9 +33,22 @@ pub struct Args {
     /// detected one). One the CPU lacks is an error.
     #[arg(long, value_parser = parse_isa)]
     isa: Option<Isa>,
+    /// How the fast CPU path forms the closing's disk (`chords`, `decomposed`).
+    #[arg(long, value_parser = parse_closing)]
+    closing: Option<MorphScheme>,
     /// Prints JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+fn parse_closing(s: &str) -> Result<MorphScheme, String> {
+    MorphScheme::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = MorphScheme::ALL.iter().map(|m| m.name()).collect();
+        format!(
+            "unknown closing scheme {s:?} (one of: {})",
+            names.join(", ")
+        )
+    })
 }
 
 fn parse_isa(s: &str) -> Result<Isa, String> {
@@ -71,6 +84,8 @@ struct Report {
     adapter: Option<String>,
     /// The fast CPU path's instruction set (`None` for the other backends).
     isa: Option<&'static str>,
+    /// The fast CPU path's closing scheme (`None` for the other backends).
+    closing: Option<&'static str>,
     width: u32,
     height: u32,
     frames: usize,
@@ -174,12 +189,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         _ => None,
     };
     anyhow::ensure!(
-        args.isa.is_none() || (gpu.is_none() && args.backend != BackendKind::Reference),
-        "--isa chooses the kernels of the fast CPU path (--backend cpu), not of this backend"
+        (args.isa.is_none() && args.closing.is_none())
+            || (gpu.is_none() && args.backend != BackendKind::Reference),
+        "--isa and --closing choose the fast CPU path's kernels (--backend cpu), not this backend's"
     );
     let mut reports = Vec::new();
     for (w, h) in sizes {
-        let mut isa = None;
+        let (mut isa, mut closing) = (None, None);
         let frames: Vec<GrayImage> = (0..args.frames as u64).map(|s| frame(w, h, s)).collect();
         let (mut ex, adapter, stages_ms): (Box<dyn FeatureExtractor>, _, _) = match &gpu {
             Some(ctx) => {
@@ -201,7 +217,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 if let Some(isa) = args.isa {
                     fast = fast.with_isa(isa).context("--isa")?;
                 }
-                isa = Some(fast.isa().name());
+                if let Some(scheme) = args.closing {
+                    fast = fast.with_closing(scheme);
+                }
+                (isa, closing) = (Some(fast.isa().name()), Some(fast.closing().name()));
                 let st = fast.stage_times(&frames[0], args.frames)?;
                 let st = st
                     .into_iter()
@@ -222,6 +241,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             backend: ex.name().to_string(),
             adapter,
             isa,
+            closing,
             width: w,
             height: h,
             frames: args.frames,
@@ -246,7 +266,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .as_ref()
                 .map(|a| format!(" on {a}"))
                 .unwrap_or_default(),
-            r.isa.map(|i| format!(" ({i} kernels)")).unwrap_or_default()
+            r.isa
+                .zip(r.closing)
+                .map(|(i, c)| format!(" ({i} kernels, closing by {c})"))
+                .unwrap_or_default()
         );
         for (name, t) in &r.stages_ms {
             println!("  {name:<22} {t:>10.3} ms");

@@ -101,9 +101,9 @@ impl ChordLayout {
     }
 }
 
-/// Disk morphology for one frame size and radius, with every buffer allocated once: through the
-/// disk's exact decomposition ([`DecomposedMorph`]) where [`disk_decomposition`] has one, else as
-/// the union of chords.
+/// Disk morphology for one frame size and radius, with every buffer allocated once: as the
+/// union of chords, or through the disk's exact decomposition ([`DecomposedMorph`]) where
+/// [`disk_decomposition`] has one.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {
     width: usize,
@@ -117,36 +117,60 @@ enum Scheme {
     Decomposed(DecomposedMorph),
 }
 
-/// Which scheme a [`DiskMorph`] runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a [`DiskMorph`] forms the disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MorphScheme {
-    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows.
+    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows. The default:
+    /// on the machines measured it was the faster of the two at r = 10 (`benches/RESULTS.md`).
+    #[default]
     Chords,
-    /// The Minkowski-sum decomposition of [`crate::vision::decompose`].
+    /// The Minkowski-sum decomposition of [`crate::vision::decompose`] (20 operations per pixel
+    /// and pass at r = 10), where it has one for the radius; the chords elsewhere.
     Decomposed,
 }
 
-impl DiskMorph {
-    /// Prepares the morphology of `width x height` frames with the disk of radius `r`: the
-    /// decomposition where there is one for the radius that matters on this frame, else chords.
-    pub fn new(width: usize, height: usize, r: u32) -> Self {
-        let re = clamped_radius(r, width, height);
-        match (re > 0).then(|| disk_decomposition(re)).flatten() {
-            Some(d) => Self {
-                width,
-                height,
-                scheme: Scheme::Decomposed(DecomposedMorph::new(width, height, re, &d)),
-            },
-            None => Self::chords(width, height, r),
+impl MorphScheme {
+    /// Both schemes.
+    pub const ALL: [MorphScheme; 2] = [MorphScheme::Chords, MorphScheme::Decomposed];
+
+    /// The name used on the command line and in reports: `chords`, `decomposed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MorphScheme::Chords => "chords",
+            MorphScheme::Decomposed => "decomposed",
         }
     }
 
-    /// The same with the union of chords whatever the radius (for comparisons).
-    pub fn chords(width: usize, height: usize, r: u32) -> Self {
+    /// The scheme of [`MorphScheme::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        MorphScheme::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl DiskMorph {
+    /// Prepares the morphology of `width x height` frames with the disk of radius `r`, with the
+    /// default scheme.
+    pub fn new(width: usize, height: usize, r: u32) -> Self {
+        Self::with_scheme(width, height, r, MorphScheme::default())
+    }
+
+    /// The same with `scheme` ([`MorphScheme::Decomposed`] keeps the chords for radii the
+    /// decomposition table lacks; [`DiskMorph::scheme`] says which one runs).
+    pub fn with_scheme(width: usize, height: usize, r: u32, scheme: MorphScheme) -> Self {
+        // The radius that matters on this frame (huge radii cover it all from every pixel).
+        let re = clamped_radius(r, width, height);
+        let decomposition = match scheme {
+            MorphScheme::Decomposed if re > 0 => disk_decomposition(re),
+            _ => None,
+        };
+        let scheme = match decomposition {
+            Some(d) => Scheme::Decomposed(DecomposedMorph::new(width, height, re, &d)),
+            None => Scheme::Chords(ChordMorph::new(width, height, r)),
+        };
         Self {
             width,
             height,
-            scheme: Scheme::Chords(ChordMorph::new(width, height, r)),
+            scheme,
         }
     }
 
@@ -476,7 +500,7 @@ mod tests {
             (20, 30, 40),
         ] {
             let img = pseudo_random(w, h, w * 31 + h + r);
-            let mut m = DiskMorph::chords(w as usize, h as usize, r);
+            let mut m = DiskMorph::new(w as usize, h as usize, r);
             let mut out = vec![0u8; (w * h) as usize];
             m.apply::<Max>(img.as_raw(), &mut out);
             assert_eq!(

@@ -85,6 +85,8 @@ fn line_offsets(n: usize) -> Vec<usize> {
 #[derive(Debug, Clone)]
 struct Ring {
     data: Vec<u8>,
+    /// Where the 64-byte aligned rows start in `data`.
+    base: usize,
     rows: usize,
     /// Rows produced so far (row `i` lives in slot `i % rows`).
     produced: usize,
@@ -199,30 +201,34 @@ impl DecomposedMorph {
         for w in &mut widths[1..last] {
             *w = w.next_multiple_of(BLOCK);
         }
-        let stride = padded + BLOCK;
-        // Output row y needs ring i up to row y + lead[i]: one row more than its readers read,
-        // because each round fills the readers first (see `apply`).
+        // Rows start on cache lines: a load at a row's own offsets never splits a line.
+        let stride = (padded + BLOCK).next_multiple_of(64);
+        // Output row y needs ring i up to row y + lead[i]: the most any reader of it needs.
         let mut lead = vec![0usize; last + 1];
         for (k, s) in steps.iter().enumerate().rev() {
             for (src, _, hi) in s.reads() {
-                lead[src] = lead[src].max(lead[k + 1] + hi + 1);
+                lead[src] = lead[src].max(lead[k + 1] + hi);
             }
         }
         // Ring i keeps its rows from the lowest one a reader still reads up to the newest.
         let mut rows = vec![1usize; last + 1];
         for (k, s) in steps.iter().enumerate() {
             for (src, lo, _) in s.reads() {
-                rows[src] = rows[src].max(lead[src] - (lead[k + 1] + lo));
+                rows[src] = rows[src].max(lead[src] + 1 - (lead[k + 1] + lo));
             }
         }
         let rings = rows
             .iter()
             .take(steps.len())
-            .map(|&n| Ring {
-                data: vec![0; n * stride],
-                rows: n,
-                produced: 0,
-                next_slot: 0,
+            .map(|&n| {
+                let data = vec![0; n * stride + 64];
+                Ring {
+                    base: data.as_ptr().align_offset(64).min(64),
+                    data,
+                    rows: n,
+                    produced: 0,
+                    next_slot: 0,
+                }
             })
             .collect();
         Self {
@@ -252,7 +258,7 @@ impl DecomposedMorph {
     #[inline(always)]
     fn row(&self, i: usize, y: usize) -> &[u8] {
         let ring = &self.rings[i];
-        &ring.data[ring.slot(y) * self.stride..][..self.stride]
+        &ring.data[ring.base + ring.slot(y) * self.stride..][..self.stride]
     }
 
     /// Fills ring `i` up to row `y` (its sources are already filled far enough).
@@ -266,9 +272,9 @@ impl DecomposedMorph {
             } else {
                 let step = &self.steps[i - 1];
                 let mut out = std::mem::take(&mut self.rings[i].data);
-                let slot = self.rings[i].next_slot;
+                let at = self.rings[i].base + self.rings[i].next_slot * self.stride;
                 let n = self.widths[i];
-                self.step_row::<L>(step, z, &mut out[slot * self.stride..][..n]);
+                self.step_row::<L>(step, z, &mut out[at..][..n]);
                 self.rings[i].data = out;
             }
             self.rings[i].advance();
@@ -281,7 +287,7 @@ impl DecomposedMorph {
     fn input_row<L: Lattice>(&mut self, z: usize, src: &[u8]) {
         let (w, r, stride) = (self.width, self.r, self.stride);
         let ring = &mut self.rings[0];
-        let row = &mut ring.data[ring.next_slot * stride..][..stride];
+        let row = &mut ring.data[ring.base + ring.next_slot * stride..][..stride];
         if z < r || z >= r + self.height {
             row.fill(L::ID);
         } else {
@@ -331,20 +337,18 @@ impl DecomposedMorph {
             dst.copy_from_slice(src);
             return;
         };
-        // One row per ring per round, ring 0 `lead[0]` rows ahead of the output. Each round
-        // runs the steps from the last to the first, so that a step reads rows its source wrote
-        // a round earlier: its loads, which are offset by a few bytes, never wait on stores still
-        // in flight (a load that straddles two pending stores cannot be forwarded and stalls).
-        // Flat loops, so that everything inlines into the caller's target features.
+        // One row per ring per round, ring 0 `lead[0]` rows ahead of the output, so that each
+        // ring only holds the rows its readers span. Flat loops (no recursion), so that
+        // everything inlines into the caller's target features.
         let ahead = self.lead[0];
         for t in 0..h + ahead {
-            if let Some(y) = t.checked_sub(ahead) {
-                self.step_row::<L>(&last, y, &mut dst[y * w..][..w]);
-            }
-            for i in (0..self.rings.len()).rev() {
+            for i in 0..self.rings.len() {
                 if let Some(z) = (t + self.lead[i]).checked_sub(ahead) {
                     self.fill::<L>(i, z, src);
                 }
+            }
+            if let Some(y) = t.checked_sub(ahead) {
+                self.step_row::<L>(&last, y, &mut dst[y * w..][..w]);
             }
         }
     }

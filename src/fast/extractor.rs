@@ -1,7 +1,7 @@
 //! [`FastExtractor`]: the fast CPU front end, made once per frame size, bit-exact with
 //! [`crate::vision::ReferenceExtractor`].
 
-use super::closing::{DiskMorph, Max, Min};
+use super::closing::{DiskMorph, Max, Min, MorphScheme};
 use super::gain::{SumHistogram, gain_table, pixel_sum};
 use super::mask::BitMask;
 use super::moments::PowerSumTable;
@@ -113,12 +113,12 @@ struct Buffers {
 }
 
 impl Buffers {
-    fn new(width: usize, height: usize, params: &Params) -> Self {
+    fn new(width: usize, height: usize, params: &Params, closing: MorphScheme) -> Self {
         let n = width * height;
         Self {
             width,
             height,
-            close: DiskMorph::new(width, height, params.radius),
+            close: DiskMorph::with_scheme(width, height, params.radius, closing),
             speckle: BitDiskMorph::new(width, height, params.speckle_radius),
             dilated: vec![0; n],
             closed: vec![0; n],
@@ -269,6 +269,7 @@ unsafe fn run_frame_avx512<C: Clock>(
 pub struct FastExtractor {
     params: Params,
     isa: Isa,
+    closing: MorphScheme,
     buffers: Option<Buffers>,
 }
 
@@ -276,7 +277,12 @@ impl FastExtractor {
     /// An extractor for `width x height` frames (buffers allocated now).
     pub fn new(width: u32, height: u32, params: Params) -> Self {
         let mut e = Self::with_params(params);
-        e.buffers = Some(Buffers::new(width as usize, height as usize, &params));
+        e.buffers = Some(Buffers::new(
+            width as usize,
+            height as usize,
+            &params,
+            MorphScheme::default(),
+        ));
         e
     }
 
@@ -285,6 +291,7 @@ impl FastExtractor {
         Self {
             params,
             isa: Isa::detect(),
+            closing: MorphScheme::default(),
             buffers: None,
         }
     }
@@ -303,6 +310,21 @@ impl FastExtractor {
         self.isa
     }
 
+    /// Forms the closing's disk with `scheme` (the outputs are the same; the speed differs).
+    pub fn with_closing(mut self, scheme: MorphScheme) -> Self {
+        if scheme != self.closing {
+            self.closing = scheme;
+            self.buffers = None;
+        }
+        self
+    }
+
+    /// The closing scheme asked for (see [`DiskMorph::with_scheme`] for radii without a
+    /// decomposition).
+    pub fn closing(&self) -> MorphScheme {
+        self.closing
+    }
+
     /// The front-end parameters.
     pub fn params(&self) -> &Params {
         &self.params
@@ -311,7 +333,7 @@ impl FastExtractor {
     fn buffers(&mut self, width: usize, height: usize) -> &mut Buffers {
         let b = match self.buffers.take() {
             Some(b) if b.width == width && b.height == height => b,
-            _ => Buffers::new(width, height, &self.params),
+            _ => Buffers::new(width, height, &self.params, self.closing),
         };
         self.buffers.insert(b)
     }

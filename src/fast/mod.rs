@@ -19,6 +19,7 @@ pub mod pool;
 pub mod processor;
 pub mod speckle;
 
+pub use closing::MorphScheme;
 pub use extractor::{FastExtractor, Isa, STAGES, UnsupportedIsa};
 pub use gain::gain_table;
 pub use mask::BitMask;
