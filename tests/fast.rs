@@ -301,3 +301,136 @@ fn huge_radii_equal_the_reference_without_a_huge_table() {
         }
     }
 }
+
+/// A pool's observations come back in frame order and equal one processor's, frame for frame.
+#[test]
+fn a_frame_pool_gives_the_processor_observations_in_frame_order() {
+    use ibvs::fast::FramePool;
+    use std::num::NonZeroUsize;
+    let (w, h) = (96u32, 64u32);
+    let frames: Vec<GrayImage> = (0..30)
+        .map(|i| {
+            let kind = [Kind::Object, Kind::Object, Kind::Noise, Kind::Black][i % 4];
+            frame(w, h, kind, 100 + i as u64)
+        })
+        .collect();
+    let opened = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, Params::default()).unwrap();
+    let mut proc = FrameProcessor::new(opened.extractor, w, h).unwrap();
+    let expected: Vec<_> = frames
+        .iter()
+        .map(|f| proc.process_pixels(f.as_raw()))
+        .collect();
+    for threads in [1, 2, 5] {
+        let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+            Ok(Box::new(FastExtractor::with_params(Params::default())))
+        };
+        let mut pool = FramePool::new(NonZeroUsize::new(threads).unwrap(), w, h, make).unwrap();
+        assert_eq!(pool.threads(), threads);
+        // Twice: the pool stays usable after a run.
+        for _ in 0..2 {
+            let mut next = 0;
+            let mut got = Vec::new();
+            let n = pool
+                .run(
+                    |buf| {
+                        let Some(f) = frames.get(next) else {
+                            return Ok(false);
+                        };
+                        buf.copy_from_slice(f.as_raw());
+                        next += 1;
+                        Ok::<_, ()>(true)
+                    },
+                    |index, obs| {
+                        got.push((index, obs));
+                        Ok(true)
+                    },
+                )
+                .unwrap();
+            assert_eq!(n, frames.len() as u64);
+            let indices: Vec<u64> = got.iter().map(|g| g.0).collect();
+            assert_eq!(indices, (0..frames.len() as u64).collect::<Vec<_>>());
+            let obs: Vec<_> = got.into_iter().map(|g| g.1).collect();
+            assert_eq!(obs, expected, "{threads} threads");
+        }
+    }
+}
+
+/// A failed read ends the run after the frames before it; a stop from `emit` ends it at once.
+#[test]
+fn a_frame_pool_stops_cleanly_on_a_read_error_and_on_request() {
+    use ibvs::fast::FramePool;
+    use std::num::NonZeroUsize;
+    let img = frame(40, 30, Kind::Object, 3);
+    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+        Ok(Box::new(FastExtractor::with_params(Params::default())))
+    };
+    let mut pool = FramePool::new(NonZeroUsize::new(3).unwrap(), 40, 30, make).unwrap();
+    let mut next = 0;
+    let mut emitted = Vec::new();
+    let r = pool.run(
+        |buf| {
+            if next == 7 {
+                return Err("disk on fire");
+            }
+            buf.copy_from_slice(img.as_raw());
+            next += 1;
+            Ok(true)
+        },
+        |index, _| {
+            emitted.push(index);
+            Ok(true)
+        },
+    );
+    assert_eq!(r, Err("disk on fire"));
+    assert_eq!(emitted, (0..7).collect::<Vec<u64>>());
+    let mut emitted = Vec::new();
+    let r = pool.run(
+        |buf| {
+            buf.copy_from_slice(img.as_raw());
+            Ok::<_, ()>(true)
+        },
+        |index, _| {
+            emitted.push(index);
+            Ok(index < 4)
+        },
+    );
+    assert_eq!(r, Ok(5));
+    assert_eq!(emitted, (0..5).collect::<Vec<u64>>());
+    // A bad size is refused up front.
+    assert!(matches!(
+        FramePool::new(NonZeroUsize::MIN, 0, 30, make),
+        Err(vision::VisionError::EmptyImage { .. })
+    ));
+}
+
+/// In steady state a pool allocates nothing per frame on the calling thread (the counter sees
+/// only this thread; the workers run the fast path, whose frames allocate nothing, above).
+#[test]
+fn a_frame_pool_allocates_nothing_per_frame_in_steady_state() {
+    use ibvs::fast::FramePool;
+    use std::num::NonZeroUsize;
+    let img = frame(640, 480, Kind::Object, 11);
+    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
+    };
+    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let mut run = |frames: usize| {
+        let mut left = frames;
+        pool.run(
+            |buf| {
+                if left == 0 {
+                    return Ok(false);
+                }
+                buf.copy_from_slice(img.as_raw());
+                left -= 1;
+                Ok::<_, ()>(true)
+            },
+            |_, obs| Ok(obs.is_ok()),
+        )
+        .unwrap()
+    };
+    // Warm-up: every buffer and channel slot used once.
+    assert_eq!(run(12), 12);
+    let n = allocations_in(|| assert_eq!(run(24), 24));
+    assert_eq!(n, 0, "allocations on the calling thread over 24 frames");
+}

@@ -230,3 +230,77 @@ fn bad_sizes_and_headers_are_clear_errors() {
     assert!(out.status.success());
     assert!(out.stdout.is_empty());
 }
+
+/// Frames of every kind: objects at many places, lost objects, all-black frames (an error line).
+fn mixed_frames(n: usize) -> Vec<GrayImage> {
+    (0..n)
+        .map(|i| match i % 7 {
+            3 => speckles(),
+            5 => GrayImage::new(W, H),
+            _ => object(18 + (i * 5 % 28) as i32, 18 + (i * 3 % 12) as i32),
+        })
+        .collect()
+}
+
+#[test]
+fn several_threads_give_the_one_thread_output_byte_for_byte_in_frame_order() {
+    let frames = mixed_frames(40);
+    let raw: Vec<u8> = frames.iter().flat_map(|f| f.as_raw().clone()).collect();
+    let args = size_args();
+    let run = |threads: &str| {
+        let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+        a.extend(["--backend", "cpu", "--threads", threads]);
+        let out = stream(&a, &raw);
+        assert!(
+            out.status.success(),
+            "--threads {threads}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    let one = run("1");
+    assert_eq!(lines(&one).len(), 40);
+    for (i, line) in lines(&one).iter().enumerate() {
+        assert_eq!(line["index"], i as u64);
+    }
+    for threads in ["2", "3", "8"] {
+        let many = run(threads);
+        assert_eq!(
+            String::from_utf8_lossy(&many.stdout),
+            String::from_utf8_lossy(&one.stdout),
+            "--threads {threads}"
+        );
+        let err = String::from_utf8_lossy(&many.stderr);
+        assert!(err.contains(&format!("{threads} threads")), "stderr: {err}");
+    }
+}
+
+#[test]
+fn several_threads_report_every_frame_before_a_truncated_one() {
+    let frames = mixed_frames(9);
+    let mut raw: Vec<u8> = frames.iter().flat_map(|f| f.as_raw().clone()).collect();
+    raw.extend_from_slice(&object(30, 30).as_raw()[..77]);
+    let args = size_args();
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.extend(["--backend", "cpu", "--threads", "4"]);
+    let out = stream(&a, &raw);
+    assert!(!out.status.success());
+    let got = lines(&out);
+    assert_eq!(got.len(), 9, "every whole frame is reported");
+    for (i, line) in got.iter().enumerate() {
+        assert_eq!(line["index"], i as u64);
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("truncated frame 9"), "stderr: {err}");
+}
+
+#[test]
+fn zero_threads_is_a_clear_error() {
+    let args = size_args();
+    let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+    a.extend(["--threads", "0"]);
+    let out = stream(&a, &[]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--threads"), "stderr: {err}");
+}
