@@ -6,7 +6,7 @@ use super::gain::{SumHistogram, gain_table, pixel_sum};
 use super::mask::BitMask;
 use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
-use super::speckle::BitDiskMorph;
+use super::speckle::{BitChain, BitDiskMorph};
 use crate::vision::{
     FeatureExtractor, FrameResult, GainTable, Params, RawMoments, Stages, VisionError, check_size,
     otsu_threshold,
@@ -96,13 +96,21 @@ impl Isa {
 )]
 pub struct UnsupportedIsa(pub Isa);
 
+/// The speckle opening: the disk's decomposition on bits where the table has the radius, else
+/// the chords on bits.
+#[derive(Debug, Clone)]
+enum Speckle {
+    Chain(BitChain),
+    Chords(BitDiskMorph),
+}
+
 /// Every buffer of one frame size.
 #[derive(Debug, Clone)]
 struct Buffers {
     width: usize,
     height: usize,
     close: DiskMorph,
-    speckle: BitDiskMorph,
+    speckle: Speckle,
     dilated: Vec<u8>,
     closed: Vec<u8>,
     hist: SumHistogram,
@@ -119,7 +127,10 @@ impl Buffers {
             width,
             height,
             close: DiskMorph::with_scheme(width, height, params.radius, closing),
-            speckle: BitDiskMorph::new(width, height, params.speckle_radius),
+            speckle: match BitChain::new(width, height, params.speckle_radius) {
+                Some(c) => Speckle::Chain(c),
+                None => Speckle::Chords(BitDiskMorph::new(width, height, params.speckle_radius)),
+            },
             dilated: vec![0; n],
             closed: vec![0; n],
             hist: SumHistogram::default(),
@@ -204,7 +215,10 @@ fn run_frame<C: Clock>(
     if params.speckle_radius == 0 {
         b.mask.words_mut().copy_from_slice(b.binary.words());
     } else {
-        b.speckle.open(&b.binary, &mut b.eroded, &mut b.mask);
+        match &mut b.speckle {
+            Speckle::Chain(c) => c.open(&b.binary, &mut b.eroded, &mut b.mask),
+            Speckle::Chords(c) => c.open(&b.binary, &mut b.eroded, &mut b.mask),
+        }
     }
     clock.mark(STAGES[6]);
     let moments = b.power_sums.moments(&b.mask);

@@ -271,3 +271,268 @@ mod tests {
         }
     }
 }
+
+/// The opening's disk through its exact decomposition ([`crate::vision::decompose`]) on whole
+/// bit-packed frames: each factor is a pass of a few word operations per 64 pixels (disk(2) is a
+/// 5-point cross and two two-point sets: 6 operations per pixel instead of the chords' table
+/// and five rows).
+///
+/// The mask lies in a padded frame: `margin` rows above and below and one word left and right,
+/// all the operation's identity (the in-image-only border rule). Every factor is applied on the
+/// whole padded frame, reading the identity beyond it; the values it gets wrong there reach at
+/// most the factors' total reach (`<= 2 r`) inwards, and the result is read `|shift| <= r` away
+/// from the image, so a margin of `3 r + 1` keeps every value that is read exact.
+#[derive(Debug, Clone)]
+pub struct BitChain {
+    width: usize,
+    height: usize,
+    /// Words per padded row: the image's words and one on each side.
+    stride: usize,
+    margin: usize,
+    factors: Vec<crate::vision::decompose::Factor>,
+    shift: (i32, i32),
+    bufs: [Vec<u64>; 3],
+}
+
+/// Radii the bit chain serves (its horizontal margin is one word: `3 r + 1 <= 64`).
+const BIT_CHAIN_MAX_RADIUS: u32 = 21;
+
+/// Word `j` of `row` moved so that bit `x` holds pixel `x + d` (`|d| < 64`), with `fill` beyond
+/// the row's ends.
+#[inline(always)]
+fn moved(row: &[u64], j: usize, d: i32, fill: u64) -> u64 {
+    let at = |k: isize| {
+        if k < 0 || k as usize >= row.len() {
+            fill
+        } else {
+            row[k as usize]
+        }
+    };
+    let j = j as isize;
+    match d {
+        0 => row[j as usize],
+        d if d > 0 => (row[j as usize] >> d) | (at(j + 1) << (64 - d)),
+        d => (row[j as usize] << -d) | (at(j - 1) >> (64 + d)),
+    }
+}
+
+/// `out[j] = op(out[j], b moved by d)` over a row (the first and last words apart, so that the
+/// rest is one loop the compiler vectorizes).
+#[inline(always)]
+fn op_moved<L: BitLattice>(out: &mut [u64], b: &[u64], d: i32) {
+    let n = out.len();
+    debug_assert_eq!(b.len(), n);
+    if d == 0 || n < 2 {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = L::op(*o, moved(b, j, d, L::FILL));
+        }
+        return;
+    }
+    if d > 0 {
+        let (sr, sl) = (d as u32, 64 - d as u32);
+        for ((o, &lo), &hi) in out[..n - 1].iter_mut().zip(&b[..n - 1]).zip(&b[1..]) {
+            *o = L::op(*o, (lo >> sr) | (hi << sl));
+        }
+        out[n - 1] = L::op(out[n - 1], moved(b, n - 1, d, L::FILL));
+    } else {
+        let (sl, sr) = ((-d) as u32, (64 + d) as u32);
+        for ((o, &hi), &lo) in out[1..].iter_mut().zip(&b[1..]).zip(&b[..n - 1]) {
+            *o = L::op(*o, (hi << sl) | (lo >> sr));
+        }
+        out[0] = L::op(out[0], moved(b, 0, d, L::FILL));
+    }
+}
+
+impl BitChain {
+    /// The chain of disk(`r`) for `width x height` masks, if the decomposition table has `r`
+    /// (and `r <= 21`).
+    pub fn new(width: usize, height: usize, r: u32) -> Option<Self> {
+        if r == 0 || r > BIT_CHAIN_MAX_RADIUS {
+            return None;
+        }
+        let d = crate::vision::decompose::disk_decomposition(r)?;
+        let margin = 3 * r as usize + 1;
+        let stride = width.div_ceil(64) + 2;
+        let n = stride * (height + 2 * margin);
+        Some(Self {
+            width,
+            height,
+            stride,
+            margin,
+            factors: d.factors,
+            shift: d.shift,
+            bufs: [vec![0; n], vec![0; n], vec![0; n]],
+        })
+    }
+
+    /// Row `y` of the padded frame (`y` may run past it: then `None`).
+    #[inline(always)]
+    fn row(buf: &[u64], stride: usize, y: isize) -> Option<&[u64]> {
+        if y < 0 {
+            return None;
+        }
+        buf.get(y as usize * stride..(y as usize + 1) * stride)
+    }
+
+    /// `out = op(in, in moved by (dx, dy))` over the padded frame.
+    #[inline(always)]
+    fn pair<L: BitLattice>(&self, src: &[u64], out: &mut [u64], dx: i32, dy: i32) {
+        let s = self.stride;
+        for (y, o) in out.chunks_exact_mut(s).enumerate() {
+            o.copy_from_slice(&src[y * s..][..s]);
+            match Self::row(src, s, y as isize + dy as isize) {
+                Some(b) => op_moved::<L>(o, b, dx),
+                None => o.iter_mut().for_each(|o| *o = L::op(*o, L::FILL)),
+            }
+        }
+    }
+
+    /// `out = op(square of half h, the four tips at t)` of `src` over the padded frame, through
+    /// `tmp` (the square's row line).
+    #[inline(always)]
+    fn square_tips<L: BitLattice>(
+        &self,
+        src: &[u64],
+        tmp: &mut [u64],
+        out: &mut [u64],
+        h: i32,
+        t: i32,
+    ) {
+        let s = self.stride;
+        for (y, o) in tmp.chunks_exact_mut(s).enumerate() {
+            let a = &src[y * s..][..s];
+            o.copy_from_slice(a);
+            for d in 1..=h {
+                op_moved::<L>(o, a, d);
+                op_moved::<L>(o, a, -d);
+            }
+        }
+        let rows = out.len() / s;
+        for y in 0..rows {
+            let o = &mut out[y * s..][..s];
+            o.copy_from_slice(&tmp[y * s..][..s]);
+            for d in 1..=h as isize {
+                for yy in [y as isize - d, y as isize + d] {
+                    match Self::row(tmp, s, yy) {
+                        Some(b) => o.iter_mut().zip(b).for_each(|(o, &b)| *o = L::op(*o, b)),
+                        None => o.iter_mut().for_each(|o| *o = L::op(*o, L::FILL)),
+                    }
+                }
+            }
+            if t > h {
+                let a = &src[y * s..][..s];
+                op_moved::<L>(o, a, t);
+                op_moved::<L>(o, a, -t);
+                for yy in [y as isize - t as isize, y as isize + t as isize] {
+                    match Self::row(src, s, yy) {
+                        Some(b) => o.iter_mut().zip(b).for_each(|(o, &b)| *o = L::op(*o, b)),
+                        None => o.iter_mut().for_each(|o| *o = L::op(*o, L::FILL)),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Erosion (`L = And`) or dilation (`L = Or`) of `src` into `dst` by the chain.
+    #[inline(always)]
+    pub fn apply<L: BitLattice>(&mut self, src: &BitMask, dst: &mut BitMask) {
+        use crate::vision::decompose::Factor;
+        let (s, m, nw) = (self.stride, self.margin, self.width.div_ceil(64));
+        let [mut a, mut b, mut c] = std::mem::take(&mut self.bufs);
+        // The padded input: identity around the mask and in its row tails.
+        let tail = if self.width.is_multiple_of(64) {
+            0
+        } else {
+            L::FILL & !super::mask::low_bits(self.width % 64)
+        };
+        for (y, row) in a.chunks_exact_mut(s).enumerate() {
+            if y < m || y >= m + self.height {
+                row.fill(L::FILL);
+                continue;
+            }
+            row[0] = L::FILL;
+            row[1..=nw].copy_from_slice(src.row(y - m));
+            row[nw] |= tail;
+            row[nw + 1] = L::FILL;
+        }
+        for f in &self.factors {
+            match *f {
+                Factor::Pair { dx, dy } => self.pair::<L>(&a, &mut b, dx, dy),
+                Factor::SquareTips { half, tip } => {
+                    self.square_tips::<L>(&a, &mut c, &mut b, half as i32, tip as i32)
+                }
+            }
+            std::mem::swap(&mut a, &mut b);
+        }
+        let (sx, sy) = self.shift;
+        for y in 0..self.height {
+            let row = &a[(y as isize + m as isize + sy as isize) as usize * s..][..s];
+            let out = dst.row_mut(y);
+            if sx == 0 {
+                out.copy_from_slice(&row[1..=nw]);
+            } else {
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = moved(row, k + 1, sx, L::FILL);
+                }
+            }
+            clear_tail(out, self.width);
+        }
+        self.bufs = [a, b, c];
+    }
+
+    /// Opening (erosion, then dilation) of `src` into `dst`, through `tmp`.
+    #[inline(always)]
+    pub fn open(&mut self, src: &BitMask, tmp: &mut BitMask, dst: &mut BitMask) {
+        self.apply::<And>(src, tmp);
+        self.apply::<Or>(tmp, dst);
+    }
+}
+
+#[cfg(test)]
+mod chain_tests {
+    use super::*;
+    use crate::vision;
+    use image::GrayImage;
+
+    #[test]
+    fn bit_chain_opening_matches_the_reference() {
+        let mut seed = 777u32;
+        for &(w, h) in &[
+            (1, 1),
+            (130, 7),
+            (5, 40),
+            (64, 64),
+            (70, 9),
+            (3, 2),
+            (200, 33),
+        ] {
+            for r in 1..=8 {
+                let Some(mut m) = BitChain::new(w as usize, h as usize, r) else {
+                    continue;
+                };
+                let img = GrayImage::from_fn(w, h, |_, _| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 17;
+                    seed ^= seed << 5;
+                    image::Luma([if !seed.is_multiple_of(3) { 255 } else { 0 }])
+                });
+                let src = BitMask::from_gray(&img);
+                let (mut tmp, mut dst) = (src.clone(), src.clone());
+                m.apply::<And>(&src, &mut dst);
+                assert_eq!(dst.to_gray(), vision::erode(&img, r), "erode {w}x{h} r={r}");
+                m.apply::<Or>(&src, &mut dst);
+                assert_eq!(
+                    dst.to_gray(),
+                    vision::dilate(&img, r),
+                    "dilate {w}x{h} r={r}"
+                );
+                m.open(&src, &mut tmp, &mut dst);
+                assert_eq!(
+                    dst.to_gray(),
+                    vision::open_mask(&img, r),
+                    "open {w}x{h} r={r}"
+                );
+            }
+        }
+    }
+}
