@@ -24,21 +24,26 @@ fn frame(w: u32, h: u32) -> GrayImage {
 fn benches(c: &mut Criterion) {
     let img = frame(640, 480);
     for isa in Isa::supported() {
-        let mut fast = FastExtractor::new(640, 480, Params::default())
-            .with_isa(isa)
-            .unwrap();
-        c.bench_function(&format!("fast extract 640x480 {isa:?}"), |b| {
-            b.iter(|| fast.extract(black_box(&img)).unwrap())
+        for scheme in MorphScheme::ALL {
+            let mut fast = FastExtractor::new(640, 480, Params::default())
+                .with_isa(isa)
+                .unwrap()
+                .with_closing(scheme);
+            let name = format!("fast extract 640x480 {} {}", isa.name(), scheme.name());
+            c.bench_function(&name, |b| b.iter(|| fast.extract(black_box(&img)).unwrap()));
+        }
+    }
+    for scheme in MorphScheme::ALL {
+        let mut morph = DiskMorph::with_scheme(640, 480, 10, scheme);
+        let (mut d, mut e) = (vec![0u8; 640 * 480], vec![0u8; 640 * 480]);
+        let name = format!("fast closing r=10 640x480 {} (baseline isa)", scheme.name());
+        c.bench_function(&name, |b| {
+            b.iter(|| {
+                morph.apply::<Max>(black_box(img.as_raw()), &mut d);
+                morph.apply::<Min>(&d, &mut e);
+            })
         });
     }
-    let mut morph = DiskMorph::new(640, 480, 10);
-    let (mut d, mut e) = (vec![0u8; 640 * 480], vec![0u8; 640 * 480]);
-    c.bench_function("fast closing r=10 640x480 (baseline isa)", |b| {
-        b.iter(|| {
-            morph.apply::<Max>(black_box(img.as_raw()), &mut d);
-            morph.apply::<Min>(&d, &mut e);
-        })
-    });
 }
 
 criterion_group!(fast, benches);

@@ -9,6 +9,9 @@
 //! Border rule (as the reference): only in-image pixels count, which is the same as padding with
 //! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
 //! image are skipped.
+//!
+//! [`DiskMorph`] runs this scheme by default, or the disk's exact decomposition
+//! ([`super::decomposed`]) on request ([`MorphScheme`]); both give the same result.
 
 use super::decomposed::DecomposedMorph;
 use crate::vision::closing::effective_radius;

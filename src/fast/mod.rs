@@ -2,9 +2,10 @@
 //! pipelines.
 //!
 //! Each stage has its own file, the twin of the reference's: [`closing`] (the disk as a union of
-//! chords, `O(log r + r)` per pixel), [`gain`] (the gain of eq. 2.7 fused with the histogram),
-//! [`otsu`] (the reference's exact threshold, then a bit-packed mask), [`speckle`] (the opening on
-//! 64 pixels per word), [`moments`] (exact moments from run lengths). [`FastExtractor`] runs them
+//! chords, `O(log r + r)` per pixel, or through its decomposition in [`decomposed`]), [`gain`]
+//! (the gain of eq. 2.7 fused with the histogram), [`otsu`] (the reference's exact threshold,
+//! then a bit-packed mask), [`speckle`] (the opening on 64 pixels per word), [`moments`] (exact
+//! moments from run lengths). [`FastExtractor`] runs them
 //! with buffers made once per frame size, and [`FrameProcessor`] turns frames into threshold,
 //! moments and thesis features on any backend; [`FramePool`] does that on several threads.
 

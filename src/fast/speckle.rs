@@ -1,9 +1,12 @@
 //! Speckle removal on the bit-packed mask: opening with disk(rs) (docs/reference.md 2.6).
 //!
-//! The same union-of-chords scheme as the grayscale closing, on 64 pixels per word: per row a
-//! sparse table of AND (erosion) or OR (dilation) over windows of `2^k` pixels, two shifted
-//! lookups per chord width, then the combination of the `2 rs + 1` chord rows. The border rule
-//! is the reference's: erosion pads with object, dilation with background.
+//! Two schemes on 64 pixels per word. [`BitChain`], used wherever the decomposition table of
+//! [`crate::vision::decompose`] has the radius: the chain of its factors on whole padded frames
+//! (disk(2): a 5-point cross and two two-point sets). [`BitDiskMorph`] for the other radii: the
+//! union-of-chords scheme of the grayscale closing, per row a sparse table of AND (erosion) or
+//! OR (dilation) over windows of `2^k` pixels, two shifted lookups per chord width, then the
+//! combination of the `2 rs + 1` chord rows. The border rule is the reference's: erosion pads
+//! with object, dilation with background.
 
 use super::mask::{BitMask, clear_tail};
 
