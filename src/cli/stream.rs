@@ -359,7 +359,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         drop(opened);
         let mut pool = FramePool::new(threads, width, height, move || {
-            backend::open(kind, params).map(|o| o.extractor)
+            backend::open(kind, params)
+                .map(|o| o.extractor)
+                .map_err(anyhow::Error::from)
         })?;
         (pool.run(read, emit)?, pool.backend().to_string())
     };

@@ -5,9 +5,9 @@
 //! chords, `O(log r + r)` per pixel, or through its decomposition in [`decomposed`]), [`gain`]
 //! (the gain of eq. 2.7 fused with the histogram), [`otsu`] (the reference's exact threshold,
 //! then a bit-packed mask), [`speckle`] (the opening on 64 pixels per word), [`moments`] (exact
-//! moments from run lengths). [`FastExtractor`] runs them
-//! with buffers made once per frame size, and [`FrameProcessor`] turns frames into threshold,
-//! moments and thesis features on any backend; [`FramePool`] does that on several threads.
+//! moments from run lengths). [`FastExtractor`] runs them with buffers made once per frame size,
+//! [`FrameProcessor`] turns frames into threshold, moments and thesis features on any backend,
+//! and [`FramePool`] does that on several threads.
 
 pub mod closing;
 pub mod decomposed;
