@@ -9,8 +9,13 @@
 //! Border rule (as the reference): only in-image pixels count, which is the same as padding with
 //! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
 //! image are skipped.
+//!
+//! [`DiskMorph`] runs this scheme by default, or the disk's exact decomposition
+//! ([`super::decomposed`]) on request ([`MorphScheme`]); both give the same result.
 
+use super::decomposed::DecomposedMorph;
 use crate::vision::closing::effective_radius;
+use crate::vision::decompose::disk_decomposition;
 use crate::vision::disk_half_widths;
 
 /// A lattice operation on u8 (max for dilation, min for erosion) and its identity element.
@@ -99,9 +104,105 @@ impl ChordLayout {
     }
 }
 
-/// Disk morphology for one frame size and radius, with every buffer allocated once.
+/// Disk morphology for one frame size and radius, with every buffer allocated once: as the
+/// union of chords, or through the disk's exact decomposition ([`DecomposedMorph`]) where
+/// [`disk_decomposition`] has one.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {
+    width: usize,
+    height: usize,
+    scheme: Scheme,
+}
+
+#[derive(Debug, Clone)]
+enum Scheme {
+    Chords(ChordMorph),
+    Decomposed(DecomposedMorph),
+}
+
+/// How a [`DiskMorph`] forms the disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MorphScheme {
+    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows. The default:
+    /// on the machines measured it was the faster of the two at r = 10 (`benches/RESULTS.md`).
+    #[default]
+    Chords,
+    /// The Minkowski-sum decomposition of [`crate::vision::decompose`] (20 operations per pixel
+    /// and pass at r = 10), where it has one for the radius; the chords elsewhere.
+    Decomposed,
+}
+
+impl MorphScheme {
+    /// Both schemes.
+    pub const ALL: [MorphScheme; 2] = [MorphScheme::Chords, MorphScheme::Decomposed];
+
+    /// The name used on the command line and in reports: `chords`, `decomposed`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MorphScheme::Chords => "chords",
+            MorphScheme::Decomposed => "decomposed",
+        }
+    }
+
+    /// The scheme of [`MorphScheme::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        MorphScheme::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl DiskMorph {
+    /// Prepares the morphology of `width x height` frames with the disk of radius `r`, with the
+    /// default scheme.
+    pub fn new(width: usize, height: usize, r: u32) -> Self {
+        Self::with_scheme(width, height, r, MorphScheme::default())
+    }
+
+    /// The same with `scheme` ([`MorphScheme::Decomposed`] keeps the chords for radii the
+    /// decomposition table lacks; [`DiskMorph::scheme`] says which one runs).
+    pub fn with_scheme(width: usize, height: usize, r: u32, scheme: MorphScheme) -> Self {
+        // The radius that matters on this frame (huge radii cover it all from every pixel).
+        let re = clamped_radius(r, width, height);
+        let decomposition = match scheme {
+            MorphScheme::Decomposed if re > 0 => disk_decomposition(re),
+            _ => None,
+        };
+        let scheme = match decomposition {
+            Some(d) => Scheme::Decomposed(DecomposedMorph::new(width, height, re, &d)),
+            None => Scheme::Chords(ChordMorph::new(width, height, r)),
+        };
+        Self {
+            width,
+            height,
+            scheme,
+        }
+    }
+
+    /// The scheme in use.
+    pub fn scheme(&self) -> MorphScheme {
+        match self.scheme {
+            Scheme::Chords(_) => MorphScheme::Chords,
+            Scheme::Decomposed(_) => MorphScheme::Decomposed,
+        }
+    }
+
+    /// The frame size this was made for.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Dilation (`L = Max`) or erosion (`L = Min`) of `src` into `dst` (both `width x height`).
+    #[inline(always)]
+    pub fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
+        match &mut self.scheme {
+            Scheme::Chords(m) => m.apply::<L>(src, dst),
+            Scheme::Decomposed(m) => m.apply::<L>(src, dst),
+        }
+    }
+}
+
+/// The union-of-chords morphology, with every buffer allocated once.
+#[derive(Debug, Clone)]
+struct ChordMorph {
     width: usize,
     height: usize,
     /// Rows above and below that take part: `min(r, height - 1)`.
@@ -191,9 +292,9 @@ pub(crate) fn border_sources(
     }
 }
 
-impl DiskMorph {
+impl ChordMorph {
     /// Prepares the morphology of `width x height` frames with the disk of radius `r`.
-    pub fn new(width: usize, height: usize, r: u32) -> Self {
+    fn new(width: usize, height: usize, r: u32) -> Self {
         let ChordLayout {
             dmax,
             widths,
@@ -220,11 +321,6 @@ impl DiskMorph {
             push_slot: 0,
             pop_slot: 0,
         }
-    }
-
-    /// The frame size this was made for.
-    pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
     }
 
     /// Fills the ring slot of frame row `z` with the row's maximum over every chord width.
@@ -292,7 +388,7 @@ impl DiskMorph {
 
     /// Dilation (`L = Max`) or erosion (`L = Min`) of `src` into `dst` (both `width x height`).
     #[inline(always)]
-    pub fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
+    fn apply<L: Lattice>(&mut self, src: &[u8], dst: &mut [u8]) {
         let (w, h) = (self.width, self.height);
         debug_assert_eq!(src.len(), w * h);
         debug_assert_eq!(dst.len(), w * h);
