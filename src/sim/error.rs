@@ -60,6 +60,14 @@ pub enum SimError {
         /// What failed.
         source: Box<crate::servo::ServoError>,
     },
+    /// The output folder exists and holds something that is not a previous run to replace.
+    #[error("{path} already exists and is not empty{}", if *overwrite { " and holds no previous run to replace" } else { "" })]
+    OutputOccupied {
+        /// The folder.
+        path: String,
+        /// Whether replacing a previous run was asked for.
+        overwrite: bool,
+    },
     /// Writing the outputs failed.
     #[error("cannot write {path}: {message}")]
     Output {

@@ -44,10 +44,10 @@ pub fn write_run_with(
             .unwrap_or(false);
         let previous_run = overwrite && out.join("summary.json").is_file();
         if !is_empty && !previous_run {
-            return Err(io_err(
-                out,
-                "already exists and is not empty (pass --overwrite to replace a previous run)",
-            ));
+            return Err(SimError::OutputOccupied {
+                path: out.display().to_string(),
+                overwrite,
+            });
         }
     }
     std::fs::create_dir_all(&parent).map_err(|e| io_err(&parent, e))?;
