@@ -73,14 +73,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let pictures = report::run::Options {
         animation: !args.no_animation,
     };
-    let out = write_run_with(&result, &args.out, args.overwrite, &pictures).map_err(|e| {
-        match e {
+    let out =
+        write_run_with(&result, &args.out, args.overwrite, &pictures).map_err(|e| match e {
             ibvs::sim::SimError::OutputOccupied {
                 overwrite: false, ..
             } => anyhow::anyhow!("{e} (pass --overwrite to replace a previous run)"),
             e => e.into(),
-        }
-    })?;
+        })?;
     let pe = result.final_pose_error;
     println!(
         "{}: {} after {} iterations ({:.2} s simulated); stages {}; final pose error {:.2} mm, {:.3} deg",
