@@ -9,7 +9,8 @@
 //!
 //! One line per frame: the threshold, the object's area and centroid, or why there is none.
 
-use ibvs::fast::{FastExtractor, FrameProcessor};
+use ibvs::fast::FastExtractor;
+use ibvs::frames::FrameProcessor;
 use ibvs::vision::Params;
 use std::io::{BufWriter, Read, Write};
 

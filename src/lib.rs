@@ -18,6 +18,7 @@ pub mod backend;
 pub mod control;
 pub mod fast;
 pub mod features;
+pub mod frames;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 #[cfg(feature = "plots")]
@@ -31,8 +32,9 @@ pub mod vision;
 
 pub use backend::{BackendError, BackendKind};
 pub use control::{CameraModel, ControlConfig, ControlError, Method};
-pub use fast::{FastExtractor, FrameProcessor};
+pub use fast::FastExtractor;
 pub use features::{FeatureError, TahriFeatures, ThesisFeatures};
+pub use frames::{FramePool, FrameProcessor};
 #[cfg(feature = "gpu")]
 pub use gpu::{GpuContext, GpuError, GpuExtractor};
 pub use robot::{Chain, RobotError};

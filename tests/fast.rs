@@ -3,7 +3,8 @@
 //! 640x480 frames, with the kernels of every instruction set the CPU has; and in steady state it
 //! allocates nothing.
 
-use ibvs::fast::{FastExtractor, FrameProcessor, Isa, MorphScheme};
+use ibvs::fast::{FastExtractor, Isa, MorphScheme};
+use ibvs::frames::FrameProcessor;
 use ibvs::vision::{self, FeatureExtractor, Params, Polarity, ReferenceExtractor};
 use image::{GrayImage, Luma};
 use proptest::prelude::*;
@@ -305,7 +306,7 @@ fn huge_radii_equal_the_reference_without_a_huge_table() {
 /// A pool's observations come back in frame order and equal one processor's, frame for frame.
 #[test]
 fn a_frame_pool_gives_the_processor_observations_in_frame_order() {
-    use ibvs::fast::FramePool;
+    use ibvs::frames::FramePool;
     use std::num::NonZeroUsize;
     let (w, h) = (96u32, 64u32);
     let frames: Vec<GrayImage> = (0..30)
@@ -358,7 +359,7 @@ fn a_frame_pool_gives_the_processor_observations_in_frame_order() {
 /// A failed read ends the run after the frames before it; a stop from `emit` ends it at once.
 #[test]
 fn a_frame_pool_stops_cleanly_on_a_read_error_and_on_request() {
-    use ibvs::fast::FramePool;
+    use ibvs::frames::FramePool;
     use std::num::NonZeroUsize;
     let img = frame(40, 30, Kind::Object, 3);
     let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
@@ -407,7 +408,7 @@ fn a_frame_pool_stops_cleanly_on_a_read_error_and_on_request() {
 /// only this thread; the workers run the fast path, whose frames allocate nothing, above).
 #[test]
 fn a_frame_pool_allocates_nothing_per_frame_in_steady_state() {
-    use ibvs::fast::FramePool;
+    use ibvs::frames::FramePool;
     use std::num::NonZeroUsize;
     let img = frame(640, 480, Kind::Object, 11);
     let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {

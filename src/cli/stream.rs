@@ -2,8 +2,8 @@
 
 use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
-use ibvs::fast::{FramePool, FrameProcessor, Observation};
 use ibvs::features::FeatureError;
+use ibvs::frames::{FramePool, FrameProcessor, Observation};
 use ibvs::vision::{Params, Polarity, RawMoments, VisionError};
 use std::io::{self, BufRead, BufReader, ErrorKind, Read, Write};
 use std::num::NonZeroUsize;

@@ -5,9 +5,9 @@
 //! chords, `O(log r + r)` per pixel, or through its decomposition in [`decomposed`]), [`gain`]
 //! (the gain of eq. 2.7 fused with the histogram), [`otsu`] (the reference's exact threshold,
 //! then a bit-packed mask), [`speckle`] (the opening on 64 pixels per word), [`moments`] (exact
-//! moments from run lengths). [`FastExtractor`] runs them with buffers made once per frame size,
-//! [`FrameProcessor`] turns frames into threshold, moments and thesis features on any backend,
-//! and [`FramePool`] does that on several threads.
+//! moments from run lengths). [`FastExtractor`] runs them with buffers made once per frame size.
+//! Turning frames into observations on any backend, on one thread or several, is
+//! [`crate::frames`].
 
 pub mod closing;
 pub mod decomposed;
@@ -16,8 +16,6 @@ pub mod gain;
 pub mod mask;
 pub mod moments;
 pub mod otsu;
-pub mod pool;
-pub mod processor;
 pub mod speckle;
 
 pub use closing::MorphScheme;
@@ -26,5 +24,3 @@ pub use gain::gain_table;
 pub use mask::BitMask;
 pub use moments::{moments_of_bits, prefix_power_sums};
 pub use otsu::object_limit;
-pub use pool::FramePool;
-pub use processor::{FrameProcessor, Observation};

@@ -26,7 +26,7 @@ pub struct Observation {
 ///
 /// ```
 /// use ibvs::backend::{BackendKind, open};
-/// use ibvs::fast::FrameProcessor;
+/// use ibvs::frames::FrameProcessor;
 /// use ibvs::vision::Params;
 ///
 /// let (w, h) = (80u32, 60u32);

@@ -42,7 +42,8 @@ struct Done {
 /// as [`FrameProcessor`](super::FrameProcessor)'s.
 ///
 /// ```
-/// use ibvs::fast::{FastExtractor, FramePool};
+/// use ibvs::fast::FastExtractor;
+/// use ibvs::frames::FramePool;
 /// use ibvs::vision::{FeatureExtractor, Params, VisionError};
 /// use std::num::NonZeroUsize;
 ///
