@@ -49,22 +49,7 @@ fn add64(a: vec2<u32>, b: vec2<u32>) -> vec2<u32> {
     return vec2<u32>(lo, a.y + b.y + select(0u, 1u, lo < a.x));
 }
 
-// Full 32x32 -> 64-bit product from 16-bit halves.
-fn mul32(a: u32, b: u32) -> vec2<u32> {
-    let a0 = a & 0xffffu;
-    let a1 = a >> 16u;
-    let b0 = b & 0xffffu;
-    let b1 = b >> 16u;
-    let p00 = a0 * b0;
-    let p01 = a0 * b1;
-    let p10 = a1 * b0;
-    let mid = p01 + p10;
-    let mid_carry = select(0u, 0x10000u, mid < p01);
-    let lo = p00 + (mid << 16u);
-    let lo_carry = select(0u, 1u, lo < p00);
-    return vec2<u32>(lo, a1 * b1 + (mid >> 16u) + mid_carry + lo_carry);
-}
-
+// mul32 (the full 32x32 -> 64-bit product) comes from shaders/wide.wgsl.
 // a * e for products known to be below 2^64.
 fn mul64x32(a: vec2<u32>, e: u32) -> vec2<u32> {
     let m = mul32(a.x, e);

@@ -3,8 +3,12 @@
 use super::{FrameDims, GpuContext, GpuError, frame::Dispatch, params::RESULT_WORDS};
 use crate::vision::Polarity;
 
-/// WGSL source (with `shaders/params.wgsl` prepended).
-pub const SOURCE: &str = shader_source!("gain.wgsl");
+/// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/params.wgsl"),
+    include_str!("../../shaders/wide.wgsl"),
+    include_str!("../../shaders/gain.wgsl")
+);
 
 /// The sum, table and apply pipelines.
 #[derive(Debug)]
