@@ -14,9 +14,10 @@
 //! use ibvs::servo::{Action, Servo, ServoSettings};
 //! use ibvs::vision::FeatureExtractor;
 //!
-//! # fn grab() -> image::GrayImage { unimplemented!() }
-//! # fn joints() -> Vec<f64> { unimplemented!() }
-//! # fn command(_: &[f64]) {}
+//! // The cell's own camera and arm drivers; here a blank frame and the arm at rest.
+//! fn grab() -> image::GrayImage { image::GrayImage::new(640, 480) }
+//! fn joints() -> Vec<f64> { vec![0.0; 6] }
+//! fn command(_qdot: &[f64]) {}
 //! let urdf = std::fs::read_to_string("robots/motoman_upj.urdf")?;
 //! let chain = Chain::from_urdf_str(&urdf, "base_link", "camera_optical_frame")?;
 //! let camera = CameraModel { focal: 1081.0, u0: 319.5, v0: 239.5 };
