@@ -21,6 +21,7 @@ pub mod features;
 pub mod frames;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod outdir;
 #[cfg(feature = "plots")]
 pub mod report;
 pub mod robot;

@@ -47,7 +47,7 @@ fn main() -> std::process::ExitCode {
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result = cli::check_stdout_open().and_then(|()| match cli.command {
         Command::Preprocess(a) => cli::preprocess::run(a),
         Command::Features(a) => cli::features::run(a),
         Command::Robot(a) => cli::robot::run(a),
@@ -59,11 +59,17 @@ fn main() -> std::process::ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Sensitivity(a) => cli::sensitivity::run(a),
         Command::Study(a) => cli::study::run(a),
-    };
+    });
+    // What is still buffered reaches stdout now, so that a failure to write it is reported.
+    let result = result.and_then(|()| {
+        use std::io::Write;
+        std::io::stdout().flush().map_err(cli::stdout_error)
+    });
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // One line, with the control characters of user strings (names, paths) escaped.
+            eprintln!("error: {}", cli::escaped(&format!("{e:#}")));
             std::process::ExitCode::FAILURE
         }
     }

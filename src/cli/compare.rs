@@ -17,6 +17,9 @@ pub struct Args {
     /// Directory to write `compare.md`, `compare.json`, `views.png` and `report.html` into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replaces the output folder of a previous `ibvs compare` (nothing else).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Methods to run, comma-separated: thesis, tahri, points.
     #[arg(long, default_value = "thesis,tahri,points")]
     pub methods: String,
@@ -50,7 +53,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         command += &format!(" --max-iterations {n}");
     }
     command += &format!(" --corner-tolerance {}", args.corner_tolerance);
-    let out = OutputDir::create(&args.out)?;
+    let out = OutputDir::for_command(&args.out, "compare", args.overwrite)?;
+    super::report_removed_stale(out.removed_stale());
     let bench = SimOcclusion::new(
         &args.scenario,
         args.backend,
@@ -70,13 +74,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     let dest = out.commit()?;
     for r in &report.runs {
-        println!(
+        outln!(
             "{:>6} {:>10}: {}",
             r.method.name(),
             if r.occluded { "occluded" } else { "regular" },
-            r.outcome.reason
-        );
+            super::escaped(&r.outcome.reason)
+        )?;
     }
-    println!("report: {}", dest.join("report.html").display());
+    outln!("report: {}", super::escaped_path(&dest.join("report.html")))?;
     Ok(())
 }

@@ -1,5 +1,16 @@
 //! The command line: a thin layer over the library, one file per subcommand.
 
+use std::borrow::Cow;
+use std::io::{self, Write};
+
+/// `println!` that returns a write error on stdout (a closed pipe, a full disk) instead of
+/// panicking: `outln!("{x}")?`.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout_line(format_args!($($arg)*))
+    };
+}
+
 pub mod bench;
 pub mod compare;
 pub mod features;
@@ -11,3 +22,77 @@ pub mod scenarios;
 pub mod sensitivity;
 pub mod stream;
 pub mod study;
+
+/// Writes one line to stdout; see `outln!`.
+pub fn write_stdout_line(args: std::fmt::Arguments) -> anyhow::Result<()> {
+    let mut out = io::stdout().lock();
+    out.write_fmt(args)
+        .and_then(|()| out.write_all(b"\n"))
+        .map_err(stdout_error)
+}
+
+/// The error of a failed write on stdout, naming a reader that went away plainly.
+pub fn stdout_error(e: io::Error) -> anyhow::Error {
+    if e.kind() == io::ErrorKind::BrokenPipe {
+        anyhow::anyhow!("stdout was closed by its reader (broken pipe); output is incomplete")
+    } else {
+        anyhow::Error::new(e).context("writing stdout")
+    }
+}
+
+/// Checks that stdout is open: with it closed, nothing could be reported, and the first file
+/// the command opens would take its place and receive what is printed.
+pub fn check_stdout_open() -> anyhow::Result<()> {
+    #[cfg(unix)]
+    if rustix::io::fcntl_getfd(io::stdout()).is_err() {
+        anyhow::bail!(
+            "stdout is closed; nothing can be printed (redirect it to a file or /dev/null)"
+        );
+    }
+    Ok(())
+}
+
+/// `text` with its control characters (escape sequences, bells, line breaks) written as Rust
+/// escapes, for echoing user strings (scenario names, paths, messages) on a terminal.
+pub fn escaped(text: &str) -> Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return Cow::Borrowed(text);
+    }
+    Cow::Owned(
+        text.chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_default().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect(),
+    )
+}
+
+/// [`escaped`] for a path.
+pub fn escaped_path(path: &std::path::Path) -> String {
+    escaped(&path.display().to_string()).into_owned()
+}
+
+/// Prints on stderr the stale temporary folders that preparing an output removed.
+pub fn report_removed_stale(removed: &[std::path::PathBuf]) {
+    for p in removed {
+        eprintln!(
+            "note: removed {}, the temporary folder of an interrupted earlier run",
+            escaped_path(p)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_characters_are_escaped_and_the_rest_kept() {
+        assert_eq!(escaped("task1 ü"), "task1 ü");
+        assert_eq!(escaped("a\u{1b}[31mb\u{7}\nc"), "a\\u{1b}[31mb\\u{7}\\nc");
+    }
+}

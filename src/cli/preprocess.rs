@@ -2,6 +2,7 @@
 
 use anyhow::Context;
 use ibvs::backend::{self, BackendKind};
+use ibvs::outdir::Staging;
 use ibvs::vision::{self, Params, Polarity, Stages};
 use image::GrayImage;
 use serde_json::{Map, Value, json};
@@ -53,9 +54,13 @@ pub fn print_notice(notice: Option<&str>) {
 pub struct Args {
     /// The input frame (PNG, PGM/PPM, BMP, JPEG, TIFF; colour is converted to luma).
     pub image: PathBuf,
-    /// Folder for closed.png, enhanced.png, binary.png and mask.png (255 = object).
+    /// Folder for closed.png, enhanced.png, binary.png and mask.png (255 = object), written
+    /// whole at the end. It must not exist, or be empty.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Replaces the output folder of a previous `ibvs preprocess` (nothing else).
+    #[arg(long)]
+    pub overwrite: bool,
     #[command(flatten)]
     pub front_end: FrontEndArgs,
 }
@@ -63,9 +68,11 @@ pub struct Args {
 /// The stage images, in the order the front end produces them, with their file names.
 const STAGE_FILES: [&str; 4] = ["closed.png", "enhanced.png", "binary.png", "mask.png"];
 
-/// Runs `ibvs preprocess`: everything is computed before anything is written, and the images
-/// appear in `--out` only once all of them are written.
+/// Runs `ibvs preprocess`: `--out` is checked first, everything is computed before anything
+/// is written, and the folder appears only once all the images are in it.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let staging = Staging::prepare(&args.out, "preprocess", args.overwrite)?;
+    super::report_removed_stale(staging.removed_stale());
     let frame = vision::load_gray(&args.image)?;
     let mut opened = args.front_end.open_backend()?;
     let stages = opened
@@ -78,10 +85,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &stages.binary,
         &stages.mask,
     ];
-    write_atomically(&args.out, &STAGE_FILES, &images)?;
+    for (name, img) in STAGE_FILES.iter().zip(images) {
+        let path = staging.dir().join(name);
+        img.save_with_format(&path, image::ImageFormat::Png)
+            .with_context(|| format!("writing {name} for {}", args.out.display()))?;
+    }
+    let out = staging.publish()?;
     let mut report = stage_summary(&args.image, &frame, &stages, opened.extractor.name());
-    report.insert("out".into(), json!(args.out.display().to_string()));
-    println!("{}", Value::Object(report));
+    report.insert("out".into(), json!(out.display().to_string()));
+    outln!("{}", Value::Object(report))?;
     print_notice(opened.notice.as_deref());
     Ok(())
 }
@@ -106,53 +118,4 @@ pub fn stage_summary(
     map.insert("binary_pixels".into(), json!(count(&stages.binary)));
     map.insert("object_pixels".into(), json!(count(&stages.mask)));
     map
-}
-
-/// Writes `images` as PNG files `names` into `dir`, all or nothing.
-///
-/// The files are written into a temporary folder beside `dir` (same file system), then the
-/// folder is renamed to `dir`, or, when `dir` exists already, each file is renamed into it. A
-/// failure before the renames leaves `dir` untouched and removes the temporary folder.
-pub fn write_atomically(dir: &Path, names: &[&str], images: &[&GrayImage]) -> anyhow::Result<()> {
-    let shown = dir.display();
-    if dir.exists() && !dir.is_dir() {
-        anyhow::bail!("{shown}: exists and is not a folder");
-    }
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".ibvs-out-")
-        .tempdir_in(parent)
-        .with_context(|| {
-            format!(
-                "{shown}: cannot create a temporary folder in {}",
-                parent.display()
-            )
-        })?;
-    for (name, img) in names.iter().zip(images) {
-        let path = tmp.path().join(name);
-        img.save_with_format(&path, image::ImageFormat::Png)
-            .with_context(|| format!("{shown}: cannot write {name}"))?;
-    }
-    if dir.is_dir() {
-        for name in names {
-            std::fs::rename(tmp.path().join(name), dir.join(name))
-                .with_context(|| format!("{shown}: cannot move {name} into place"))?;
-        }
-    } else {
-        let tmp_path = tmp.keep();
-        // A temporary folder is private (0700); the output folder gets the usual permissions.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&tmp_path, std::fs::Permissions::from_mode(0o755));
-        }
-        std::fs::rename(&tmp_path, dir).with_context(|| {
-            let _ = std::fs::remove_dir_all(&tmp_path);
-            format!("{shown}: cannot create the folder")
-        })?;
-    }
-    Ok(())
 }

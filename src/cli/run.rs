@@ -2,7 +2,7 @@
 
 use ibvs::backend::{self, BackendKind};
 use ibvs::report;
-use ibvs::sim::output::write_run_with;
+use ibvs::sim::output;
 use ibvs::sim::{RunOptions, Scenario, simulate};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -13,7 +13,7 @@ pub struct Args {
     /// A built-in scenario's name (see `ibvs scenarios`) or a scenario TOML file.
     scenario: String,
     /// Output folder (written whole at the end: report.html, summary.json, log.csv, frames/,
-    /// plots/, animation.gif).
+    /// plots/, animation.gif). It must not exist, or be empty; checked before simulating.
     #[arg(long)]
     out: PathBuf,
     /// Which front end processes the frames.
@@ -22,7 +22,7 @@ pub struct Args {
     /// Overrides the scenario's iteration cap.
     #[arg(long)]
     max_iterations: Option<u32>,
-    /// Replaces an existing output folder of a previous run.
+    /// Replaces the output folder of a previous `ibvs run` (nothing else).
     #[arg(long)]
     overwrite: bool,
     /// Writes no animation of the camera view (animation.gif).
@@ -37,6 +37,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--max-iterations must be at least 1");
     }
     let (sc, source) = Scenario::load(&args.scenario)?;
+    let staging = output::prepare(&args.out, args.overwrite)?;
+    super::report_removed_stale(staging.removed_stale());
     let opened = backend::open(args.backend, sc.vision)?;
     if let Some(n) = &opened.notice {
         eprintln!("{n}");
@@ -58,6 +60,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         max_iterations: args.max_iterations,
         skip_frames: false,
     };
+    let shown_name = super::escaped(&sc.name).into_owned();
     let result = simulate(
         &sc,
         &source,
@@ -65,7 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &opts,
         &mut |it, stage, err| {
             bar.set_position(u64::from(it) + 1);
-            bar.set_message(format!("{} stage {stage} |e| {err:.4}", sc.name));
+            bar.set_message(format!("{shown_name} stage {stage} |e| {err:.4}"));
         },
     );
     bar.finish_and_clear();
@@ -73,17 +76,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let pictures = report::run::Options {
         animation: !args.no_animation,
     };
-    let out =
-        write_run_with(&result, &args.out, args.overwrite, &pictures).map_err(|e| match e {
-            ibvs::sim::SimError::OutputOccupied {
-                overwrite: false, ..
-            } => anyhow::anyhow!("{e} (pass --overwrite to replace a previous run)"),
-            e => e.into(),
-        })?;
+    let out = output::write_prepared(&result, staging, &pictures)?;
     let pe = result.final_pose_error;
-    println!(
+    let scenario = super::escaped(&result.scenario);
+    outln!(
         "{}: {} after {} iterations ({:.2} s simulated); stages {}; final pose error {:.2} mm, {:.3} deg",
-        result.scenario,
+        scenario,
         if result.converged {
             "converged"
         } else {
@@ -99,9 +97,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .join(" -> "),
         pe.translation_m * 1e3,
         pe.rotation_deg,
-    );
-    println!("outputs written to {}", out.display());
-    println!("report: {}", out.join("report.html").display());
+    )?;
+    outln!("outputs written to {}", super::escaped_path(&out))?;
+    outln!("report: {}", super::escaped_path(&out.join("report.html")))?;
     if !result.converged {
         anyhow::bail!(
             "{} did not converge: {}",

@@ -14,7 +14,7 @@ pub fn run(_args: Args) -> anyhow::Result<()> {
             Some(Err(e)) => format!("(invalid: {e})"),
             None => String::new(),
         };
-        println!("{name:<12} {desc}");
+        outln!("{name:<12} {desc}")?;
     }
     Ok(())
 }

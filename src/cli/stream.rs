@@ -269,17 +269,14 @@ fn json_line(index: u64, r: &Result<Observation, VisionError>) -> Line<'_> {
     line
 }
 
-/// Writes a line; `Ok(false)` when stdout was closed by the reader (the stream ends quietly).
-fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<bool> {
-    let res = serde_json::to_writer(&mut *out, line)
+/// Writes a line. A failed write (a reader that closed the pipe, a full disk) is an error: the
+/// output is incomplete.
+fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<()> {
+    serde_json::to_writer(&mut *out, line)
         .map_err(io::Error::from)
         .and_then(|()| out.write_all(b"\n"))
-        .and_then(|()| out.flush());
-    match res {
-        Ok(()) => Ok(true),
-        Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(false),
-        Err(e) => Err(e).context("writing stdout"),
-    }
+        .and_then(|()| out.flush())
+        .map_err(super::stdout_error)
 }
 
 /// The backend kind that opened `name` (for the pool's workers, after `auto` has chosen).
@@ -299,6 +296,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.width,
             args.height
         );
+    }
+    #[cfg(unix)]
+    if rustix::io::fcntl_getfd(io::stdin()).is_err() {
+        bail!("stdin is closed; the frames are read from stdin");
     }
     let params = Params {
         radius: args.radius,
@@ -334,13 +335,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         read_index += 1;
         Ok(matches!(status, Read1::Frame))
     };
-    let mut closed = false;
     let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {
             bail!("frame {index}: {e}");
         }
-        closed = !write_line(&mut out, &json_line(index, &r))?;
-        Ok(!closed)
+        write_line(&mut out, &json_line(index, &r))
+            .with_context(|| format!("writing the line of frame {index}"))?;
+        Ok(true)
     };
     let start = Instant::now();
     let (frames, backend_name) = if threads.get() == 1 {
@@ -365,9 +366,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })?;
         (pool.run(read, emit)?, pool.backend().to_string())
     };
-    if closed {
-        return Ok(());
-    }
     let secs = start.elapsed().as_secs_f64();
     let fps = if secs > 0.0 {
         frames as f64 / secs

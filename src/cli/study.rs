@@ -21,6 +21,9 @@ pub struct Args {
     /// Directory to write the report into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replaces the output folder of a previous `ibvs study` (nothing else).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Methods, comma-separated: thesis, tahri, points.
     #[arg(long, default_value = "thesis,tahri,points")]
     pub methods: String,
@@ -96,7 +99,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         command += &format!(" --max-iterations {n}");
     }
     command += &format!(" --corner-tolerance {}", args.corner_tolerance);
-    let out = OutputDir::create(&args.out)?;
+    let out = OutputDir::for_command(&args.out, "study", args.overwrite)?;
+    super::report_removed_stale(out.removed_stale());
     let runner = SimRunner::new(
         &shapes,
         args.backend,
@@ -122,20 +126,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     write_report(&report, &out)?;
     let dest = out.commit()?;
     for s in report.summary.iter().filter(|s| s.shape == "all") {
-        println!(
+        outln!(
             "{:>6}: {}/{} converged ({:.1} %)",
             s.method.name(),
             s.converged,
             s.trials,
             100.0 * s.success_rate
-        );
+        )?;
     }
     eprintln!(
         "{} runs in {:.1} s wall time; report in {}",
         runs,
         t0.elapsed().as_secs_f64(),
-        dest.display()
+        super::escaped_path(&dest)
     );
-    println!("report: {}", dest.join("report.html").display());
+    outln!("report: {}", super::escaped_path(&dest.join("report.html")))?;
     Ok(())
 }

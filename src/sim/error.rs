@@ -6,7 +6,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum SimError {
     /// The scenario file could not be read.
-    #[error("cannot read scenario file {file}: {source}")]
+    #[error("cannot read scenario file {file}")]
     Read {
         /// The file.
         file: String,
@@ -60,14 +60,9 @@ pub enum SimError {
         /// What failed.
         source: Box<crate::servo::ServoError>,
     },
-    /// The output folder exists and holds something that is not a previous run to replace.
-    #[error("{path} already exists and is not empty{}", if *overwrite { " and holds no previous run to replace" } else { "" })]
-    OutputOccupied {
-        /// The folder.
-        path: String,
-        /// Whether replacing a previous run was asked for.
-        overwrite: bool,
-    },
+    /// The output folder is refused or cannot be published ([`crate::outdir`]).
+    #[error(transparent)]
+    OutputFolder(#[from] crate::outdir::OutDirError),
     /// Writing the outputs failed.
     #[error("cannot write {path}: {message}")]
     Output {

@@ -2,15 +2,21 @@
 //! [`crate::report::run`] the plots (PNG and SVG), the annotated frames, the animation and
 //! `report.html`.
 //!
-//! [`write_run`] writes everything into a fresh temporary folder beside the destination and
-//! renames it into place at the end, so a failed write never leaves a half-written output.
-//! The layout is documented in `docs/simulation.md`.
+//! [`write_run`] writes everything into a temporary folder beside the destination and moves it
+//! into place at the end through [`crate::outdir`], so a failed write never leaves a
+//! half-written output and nothing that was there is replaced unless it is a previous run. To
+//! check the destination before simulating, prepare it first with [`prepare`] and finish with
+//! [`write_prepared`]. The layout is documented in `docs/simulation.md`.
 
 use super::SimError;
 use super::run::{LogRow, RunResult};
+use crate::outdir::Staging;
 use crate::report;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// The command a run's output folder belongs to (its marker names it).
+pub const COMMAND: &str = "run";
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> SimError {
     SimError::Output {
@@ -24,47 +30,32 @@ pub fn write_run(result: &RunResult, out: &Path, overwrite: bool) -> Result<Path
     write_run_with(result, out, overwrite, &report::run::Options::default())
 }
 
-/// Writes a run into `out`: first into a temporary folder in `out`'s parent, renamed to `out`
-/// once complete. An existing `out` is an error unless `overwrite` is set and it holds a
-/// previous run (a `summary.json`), which is then replaced. `pictures` says whether the
-/// animation is written.
+/// Writes a run into `out`: [`prepare`] then [`write_prepared`]. `out` must be absent, an empty
+/// folder, or with `overwrite` a previous run's output, which is then replaced. `pictures` says
+/// whether the animation is written.
 pub fn write_run_with(
     result: &RunResult,
     out: &Path,
     overwrite: bool,
     pictures: &report::run::Options,
 ) -> Result<PathBuf, SimError> {
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if out.exists() {
-        let is_empty = std::fs::read_dir(out)
-            .map(|mut d| d.next().is_none())
-            .unwrap_or(false);
-        let previous_run = overwrite && out.join("summary.json").is_file();
-        if !is_empty && !previous_run {
-            return Err(SimError::OutputOccupied {
-                path: out.display().to_string(),
-                overwrite,
-            });
-        }
-    }
-    std::fs::create_dir_all(&parent).map_err(|e| io_err(&parent, e))?;
-    let tmp = tempfile::Builder::new()
-        .prefix(".ibvs-run-")
-        .tempdir_in(&parent)
-        .map_err(|e| io_err(&parent, e))?;
-    write_all(result, tmp.path(), pictures)?;
-    if out.exists() {
-        std::fs::remove_dir_all(out).map_err(|e| io_err(out, e))?;
-    }
-    let kept = tmp.keep();
-    std::fs::rename(&kept, out).map_err(|e| {
-        let _ = std::fs::remove_dir_all(&kept);
-        io_err(out, e)
-    })?;
-    Ok(out.to_path_buf())
+    write_prepared(result, prepare(out, overwrite)?, pictures)
+}
+
+/// Checks `out` for a run's output and creates the temporary folder beside it (the rules of
+/// [`crate::outdir`]), before anything is simulated.
+pub fn prepare(out: &Path, overwrite: bool) -> Result<Staging, SimError> {
+    Ok(Staging::prepare(out, COMMAND, overwrite)?)
+}
+
+/// Writes a run into a prepared folder and publishes it; returns the destination.
+pub fn write_prepared(
+    result: &RunResult,
+    staging: Staging,
+    pictures: &report::run::Options,
+) -> Result<PathBuf, SimError> {
+    write_all(result, staging.dir(), pictures)?;
+    Ok(staging.publish()?)
 }
 
 /// Writes every output file into an existing folder.

@@ -38,8 +38,11 @@ pub enum StudyError {
         /// What is wrong.
         reason: String,
     },
+    /// The output folder is refused or cannot be published.
+    #[error(transparent)]
+    Folder(#[from] crate::outdir::OutDirError),
     /// A file could not be written.
-    #[error("writing {path}: {source}")]
+    #[error("writing {path}")]
     Io {
         /// The file.
         path: PathBuf,

@@ -1,67 +1,47 @@
-//! Writing a report directory atomically: every file goes into a temporary directory next to
-//! the destination, which is renamed into place only when everything has been written. A failed
-//! run leaves nothing half-written behind.
+//! Writing a report folder atomically through [`crate::outdir`]: every file goes into a
+//! temporary folder beside the destination, which is moved into place only when everything has
+//! been written. A failed run leaves nothing half-written behind, and nothing that was there
+//! before is replaced unless it is a previous output of the same command and `overwrite` is set.
 
 use super::StudyError;
+use crate::outdir::Staging;
 use std::path::{Path, PathBuf};
 
-/// A report directory being written. Call [`OutputDir::commit`] when every file is written;
-/// dropping it without committing removes the temporary directory.
+/// A report folder being written. Call [`OutputDir::commit`] when every file is written;
+/// dropping it without committing removes the temporary folder.
 pub struct OutputDir {
-    tmp: tempfile::TempDir,
-    dest: PathBuf,
+    staging: Staging,
 }
 
 impl OutputDir {
-    /// Prepares to write `dest`. It must not exist, or be an empty directory (it is replaced):
-    /// an existing report is never overwritten silently.
+    /// Prepares to write `dest` as an output of `ibvs study`, replacing nothing; see
+    /// [`OutputDir::for_command`].
     pub fn create(dest: &Path) -> Result<Self, StudyError> {
-        let err = |reason: String| StudyError::Output {
-            path: dest.to_path_buf(),
-            reason,
-        };
-        if dest.as_os_str().is_empty() {
-            return Err(err("the path is empty".into()));
-        }
-        if dest.exists() {
-            if !dest.is_dir() {
-                return Err(err("exists and is not a directory".into()));
-            }
-            let mut entries = std::fs::read_dir(dest).map_err(|e| err(e.to_string()))?;
-            if entries.next().is_some() {
-                return Err(err(
-                    "exists and is not empty; remove it or choose another directory".into(),
-                ));
-            }
-        }
-        let parent = match dest.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if !parent.is_dir() {
-            return Err(err(format!(
-                "parent directory {} does not exist",
-                parent.display()
-            )));
-        }
-        let tmp = tempfile::Builder::new()
-            .prefix(".ibvs-report-")
-            .tempdir_in(&parent)
-            .map_err(|e| err(format!("cannot create a temporary directory: {e}")))?;
+        Self::for_command(dest, "study", false)
+    }
+
+    /// Prepares to write `dest` as an output of `ibvs COMMAND`. It must not exist, or be an
+    /// empty folder, or with `overwrite` a previous output of the same command (the rules of
+    /// [`crate::outdir`]); it is checked now, before any work.
+    pub fn for_command(dest: &Path, command: &str, overwrite: bool) -> Result<Self, StudyError> {
         Ok(Self {
-            tmp,
-            dest: dest.to_path_buf(),
+            staging: Staging::prepare(dest, command, overwrite)?,
         })
     }
 
-    /// The temporary directory the files are written into before the commit.
+    /// The temporary folder the files are written into before the commit.
     pub fn dir(&self) -> &Path {
-        self.tmp.path()
+        self.staging.dir()
+    }
+
+    /// Stale temporary folders of interrupted runs removed while preparing.
+    pub fn removed_stale(&self) -> &[PathBuf] {
+        self.staging.removed_stale()
     }
 
     /// Where a file named `name` is written before the commit.
     pub fn path(&self, name: &str) -> PathBuf {
-        self.tmp.path().join(name)
+        self.dir().join(name)
     }
 
     /// Writes a text file into the report.
@@ -79,23 +59,7 @@ impl OutputDir {
 
     /// Moves the finished report into place and returns its path.
     pub fn commit(self) -> Result<PathBuf, StudyError> {
-        let dest = self.dest.clone();
-        if dest.is_dir() {
-            // Checked empty in `create`; a directory filled meanwhile makes this fail, which is right.
-            std::fs::remove_dir(&dest).map_err(|e| StudyError::Output {
-                path: dest.clone(),
-                reason: format!("cannot replace the empty directory: {e}"),
-            })?;
-        }
-        let tmp = self.tmp.keep();
-        std::fs::rename(&tmp, &dest).map_err(|e| {
-            let _ = std::fs::remove_dir_all(&tmp);
-            StudyError::Output {
-                path: dest.clone(),
-                reason: format!("cannot move the report into place: {e}"),
-            }
-        })?;
-        Ok(dest)
+        Ok(self.staging.publish()?)
     }
 }
 
@@ -116,7 +80,7 @@ mod tests {
             "hello"
         );
         let again = OutputDir::create(&dest);
-        assert!(matches!(again, Err(StudyError::Output { .. })));
+        assert!(matches!(again, Err(StudyError::Folder(_))));
     }
 
     #[test]
