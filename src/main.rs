@@ -47,7 +47,7 @@ fn main() -> std::process::ExitCode {
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
     let cli = Cli::parse();
-    let result = cli::check_stdout_open().and_then(|()| match cli.command {
+    let result = match cli.command {
         Command::Preprocess(a) => cli::preprocess::run(a),
         Command::Features(a) => cli::features::run(a),
         Command::Robot(a) => cli::robot::run(a),
@@ -59,7 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::Compare(a) => cli::compare::run(a),
         Command::Sensitivity(a) => cli::sensitivity::run(a),
         Command::Study(a) => cli::study::run(a),
-    });
+    };
     // What is still buffered reaches stdout now, so that a failure to write it is reported.
     let result = result.and_then(|()| {
         use std::io::Write;

@@ -116,7 +116,7 @@ fn preprocess_writes_the_four_stages_of_the_reference() {
 }
 
 #[test]
-fn preprocess_into_an_existing_folder_replaces_the_stages_only() {
+fn preprocess_into_a_folder_with_files_is_refused_and_changes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("frame.pgm");
     test_frame(120, 90).save(&input).unwrap();
@@ -132,8 +132,13 @@ fn preprocess_into_an_existing_folder_replaces_the_stages_only() {
         "--backend",
         "cpu",
     ]);
-    ok_json(&o);
-    assert_eq!(image::open(out.join("mask.png")).unwrap().width(), 120);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("is a folder that is not empty"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(out.join("mask.png")).unwrap(), b"old");
     assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"kept");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }

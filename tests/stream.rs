@@ -1,4 +1,4 @@
-//! `ibvs stream`: JSON lines per frame, the truncated-frame error, the closed pipe and lost objects.
+//! `ibvs stream`: JSON lines per frame, the truncated-frame error, the closed pipe (an error) and lost objects.
 
 use ibvs::vision::{FeatureExtractor, Params, ReferenceExtractor};
 use image::{GrayImage, Luma};
@@ -174,7 +174,7 @@ fn a_lost_object_gives_a_line_saying_so_and_the_stream_goes_on() {
 }
 
 #[test]
-fn a_closed_stdout_ends_the_stream_quietly() {
+fn a_closed_stdout_ends_the_stream_with_an_error() {
     let mut child = ibvs()
         .arg("stream")
         .args(size_args())
@@ -195,12 +195,14 @@ fn a_closed_stdout_ends_the_stream_quietly() {
     drop(stdout);
     let out = child.wait_with_output().expect("ibvs ends");
     writer.join().expect("writer");
-    assert!(out.status.success(), "exit {:?}", out.status);
+    // The lines after the first were lost: that is a failure, said in one line.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "exit {:?}", out.status);
     assert!(
-        out.stderr.is_empty(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
+        err.contains("stdout was closed by its reader"),
+        "stderr: {err}"
     );
+    assert_eq!(err.lines().count(), 1, "stderr: {err}");
 }
 
 #[test]

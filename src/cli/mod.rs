@@ -40,18 +40,6 @@ pub fn stdout_error(e: io::Error) -> anyhow::Error {
     }
 }
 
-/// Checks that stdout is open: with it closed, nothing could be reported, and the first file
-/// the command opens would take its place and receive what is printed.
-pub fn check_stdout_open() -> anyhow::Result<()> {
-    #[cfg(unix)]
-    if rustix::io::fcntl_getfd(io::stdout()).is_err() {
-        anyhow::bail!(
-            "stdout is closed; nothing can be printed (redirect it to a file or /dev/null)"
-        );
-    }
-    Ok(())
-}
-
 /// `text` with its control characters (escape sequences, bells, line breaks) written as Rust
 /// escapes, for echoing user strings (scenario names, paths, messages) on a terminal.
 pub fn escaped(text: &str) -> Cow<'_, str> {

@@ -297,10 +297,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.height
         );
     }
-    #[cfg(unix)]
-    if rustix::io::fcntl_getfd(io::stdin()).is_err() {
-        bail!("stdin is closed; the frames are read from stdin");
-    }
     let params = Params {
         radius: args.radius,
         speckle_radius: args.speckle_radius,
