@@ -107,10 +107,20 @@ fn two_writers_to_one_out_exactly_one_publishes() {
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("out");
     let mut a = slow_run(&out);
-    wait_for_temporaries(root.path(), 1, &mut a);
     let mut b = slow_run(&out);
-    // Both have checked `out` (absent) and are writing: the race is on.
-    wait_for_temporaries(root.path(), 2, &mut b);
+    // Both check `out` (absent) at their start and write for a second or more: seeing both
+    // temporary folders at once shows that both are past the check, so the race is on.
+    let start = Instant::now();
+    let both_writing = loop {
+        if hidden(root.path()).len() >= 2 {
+            break true;
+        }
+        let ended = a.try_wait().unwrap().is_some() && b.try_wait().unwrap().is_some();
+        if ended || start.elapsed() > Duration::from_secs(60) {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
     let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
     let published: Vec<&Output> = [&a, &b]
         .into_iter()
@@ -140,6 +150,10 @@ fn two_writers_to_one_out_exactly_one_publishes() {
     assert!(out.join(".ibvs-output").is_file());
     assert!(out.join("summary.json").is_file());
     assert!(hidden(root.path()).is_empty(), "no temporary folder left");
+    assert!(
+        both_writing,
+        "the two runs were not writing at the same time"
+    );
 }
 
 #[test]
@@ -152,6 +166,11 @@ fn a_file_appearing_in_out_during_a_run_survives_and_the_run_is_refused() {
     std::fs::write(out.join("mine.txt"), "mine").unwrap();
     let a = a.wait_with_output().unwrap();
     let err = text(&a.stderr);
+    assert_eq!(names(&out), ["mine.txt"], "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("mine.txt")).unwrap(),
+        "mine"
+    );
     assert!(!a.status.success());
     assert!(
         !text(&a.stdout).contains("outputs written"),
@@ -159,11 +178,6 @@ fn a_file_appearing_in_out_during_a_run_survives_and_the_run_is_refused() {
         text(&a.stdout)
     );
     assert!(err.contains("appeared or changed"), "{err}");
-    assert_eq!(names(&out), ["mine.txt"]);
-    assert_eq!(
-        std::fs::read_to_string(out.join("mine.txt")).unwrap(),
-        "mine"
-    );
     assert!(hidden(root.path()).is_empty(), "no temporary folder left");
 }
 
@@ -181,16 +195,16 @@ fn a_run_killed_while_writing_leaves_no_out_and_the_next_run_removes_its_folder(
         temporaries,
         "the killed run's folder stays"
     );
-    let name = temporaries[0].file_name().unwrap().to_string_lossy();
-    assert!(name.starts_with(".out.ibvs-tmp-"), "{name}");
 
     let b = quick_run(&out, &[]);
     let err = text(&b.stderr);
+    assert!(hidden(root.path()).is_empty(), "{:?}", hidden(root.path()));
+    assert!(text(&b.stdout).contains("outputs written to"));
+    assert!(out.join("summary.json").is_file());
+    let name = temporaries[0].file_name().unwrap().to_string_lossy();
+    assert!(name.starts_with(".out.ibvs-tmp-"), "{name}");
     assert!(err.contains("note: removed"), "{err}");
     assert!(err.contains(&*name), "{err}");
-    assert!(text(&b.stdout).contains("outputs written to"));
-    assert!(hidden(root.path()).is_empty(), "{:?}", hidden(root.path()));
-    assert!(out.join("summary.json").is_file());
 }
 
 #[test]
@@ -203,9 +217,9 @@ fn an_occupied_out_is_refused_before_simulating() {
     let start = Instant::now();
     let o = run_ibvs(&["run", "task1", "--backend", "reference", "--out", s(&out)]);
     let took = start.elapsed();
+    assert!(took < Duration::from_secs(3), "refused after {took:?}");
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("is a folder that is not empty"));
-    assert!(took < Duration::from_secs(3), "refused after {took:?}");
     assert_eq!(names(&out), ["mine.txt"]);
 }
 
@@ -218,11 +232,11 @@ fn overwrite_replaces_only_a_previous_output_of_the_same_command() {
     std::fs::write(out.join("summary.json"), "{}").unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
     let o = quick_run(&out, &["--overwrite"]);
-    assert!(!o.status.success());
     let err = text(&o.stderr);
+    assert_eq!(names(&out), ["notes.txt", "summary.json"], "{err}");
+    assert!(!o.status.success());
     assert!(err.contains("is not an output of `ibvs run`"), "{err}");
     assert!(err.contains("left alone"), "{err}");
-    assert_eq!(names(&out), ["notes.txt", "summary.json"]);
 
     // A previous run: refused without --overwrite, replaced with it.
     let run = root.path().join("run");
