@@ -386,13 +386,33 @@ fn write_errors_on_stdout_are_errors() {
     assert!(err.contains("stdout was closed by its reader"), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
 
-    // A full disk, for a command that prints lines.
-    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
-        let o = ibvs().arg("scenarios").stdout(full).output().unwrap();
+    // A full disk, for each command that prints to stdout.
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let frame = format!("{data}/sample_frame.png");
+    let urdf = format!("{data}/tilted_arm.urdf");
+    let commands: [&[&str]; 6] = [
+        &["scenarios"],
+        &["scenario", "show", "task1"],
+        &["scenario", "check", "task1"],
+        &["features", &frame, "--backend", "cpu"],
+        &["features", &frame, "--backend", "cpu", "--json"],
+        &["robot", "info", "--urdf", &urdf],
+    ];
+    let Ok(_) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("SKIPPED the full-disk cases: no /dev/full");
+        return;
+    };
+    for args in commands {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let o = ibvs().args(args).stdout(full).output().unwrap();
         let err = text(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{err}");
-        assert!(err.starts_with("error: writing stdout"), "{err}");
-        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        let last = err.lines().last().unwrap_or_default();
+        assert!(last.starts_with("error: writing stdout"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
 

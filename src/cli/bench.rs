@@ -296,11 +296,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         });
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&reports)?);
+        outln!("{}", serde_json::to_string_pretty(&reports)?)?;
         return Ok(());
     }
     for r in &reports {
-        println!(
+        outln!(
             "{} {}x{}{}{}",
             r.backend,
             r.width,
@@ -313,14 +313,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .zip(r.closing)
                 .map(|(i, c)| format!(" ({i} kernels, closing by {c})"))
                 .unwrap_or_default()
-        );
+        )?;
         for (name, t) in &r.stages_ms {
             match r.stages_cpu_ms.iter().find(|(n, _)| n == name) {
-                Some((_, c)) => println!("  {name:<22} {t:>10.3} ms wall {c:>10.3} ms CPU"),
-                None => println!("  {name:<22} {t:>10.3} ms"),
+                Some((_, c)) => outln!("  {name:<22} {t:>10.3} ms wall {c:>10.3} ms CPU")?,
+                None => outln!("  {name:<22} {t:>10.3} ms")?,
             }
         }
-        println!(
+        outln!(
             "  single frame (upload to moments) {:.3} ms = {:.1} fps; batched ({} frames, batch {}) {:.1} fps = {:.3} ms per frame",
             r.latency_ms,
             r.latency_fps,
@@ -328,15 +328,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.batch,
             r.batched_fps,
             1e3 / r.batched_fps
-        );
+        )?;
         if let Some(c) = &r.cpu_beside {
-            println!(
+            outln!(
                 "  fast CPU path, same frames, same run: single frame {:.3} ms; batched {:.1} fps = {:.3} ms per frame; GPU / CPU time per frame {:.1}x",
                 c.latency_ms,
                 c.batched_fps,
                 1e3 / c.batched_fps,
                 c.gpu_over_cpu
-            );
+            )?;
         }
     }
     Ok(())

@@ -102,9 +102,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let m = measure(&args)?;
     let out = output(&args, &m)?;
     if args.json {
-        println!("{}", Value::Object(out));
+        outln!("{}", Value::Object(out))?;
     } else {
-        print!("{}", summary(&args, &m, &out));
+        super::write_stdout(&summary(&args, &m, &out))?;
     }
     print_notice(m.notice.as_deref());
     Ok(())

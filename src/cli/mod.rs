@@ -31,6 +31,14 @@ pub fn write_stdout_line(args: std::fmt::Arguments) -> anyhow::Result<()> {
         .map_err(stdout_error)
 }
 
+/// Writes `text` to stdout as it is (no line break added); see `outln!`.
+pub fn write_stdout(text: &str) -> anyhow::Result<()> {
+    io::stdout()
+        .lock()
+        .write_all(text.as_bytes())
+        .map_err(stdout_error)
+}
+
 /// The error of a failed write on stdout, naming a reader that went away plainly.
 pub fn stdout_error(e: io::Error) -> anyhow::Error {
     if e.kind() == io::ErrorKind::BrokenPipe {

@@ -93,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Ik(a) => inverse(a)?,
         Command::Info(a) => info(a)?,
     };
-    println!("{text}");
+    outln!("{text}")?;
     Ok(())
 }
 

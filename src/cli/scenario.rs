@@ -35,7 +35,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     names.join(", ")
                 )
             })?;
-            print!("{text}");
+            super::write_stdout(text)?;
             Ok(())
         }
         Command::Check { scenario } => {
@@ -44,7 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let (sc, source) = Scenario::load(&scenario)?;
             let mut front = ibvs::fast::FastExtractor::with_params(sc.vision);
             ibvs::sim::run::check(&sc, &source, &mut front)?;
-            println!("ok");
+            outln!("ok")?;
             Ok(())
         }
     }
