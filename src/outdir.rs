@@ -248,10 +248,19 @@ impl Staging {
             ))?;
             return Ok(self.dest.clone());
         }
-        exchange(&self.tmp, &self.dest).map_err(OutDirError::io(
-            "swapping back the folder found at",
-            &self.dest,
-        ))?;
+        if let Err(e) = exchange(&self.tmp, &self.dest) {
+            // Nothing is deleted: what was found stays where the swap put it, and says so.
+            self.done = true;
+            return Err(OutDirError::Changed {
+                path: self.dest.display().to_string(),
+                kept: format!(
+                    "swapping it back failed ({e}): what was there is now at {}, and the \
+                     finished output at {}",
+                    self.tmp.display(),
+                    self.dest.display()
+                ),
+            });
+        }
         Err(self.keep_aside())
     }
 
