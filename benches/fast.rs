@@ -1,8 +1,7 @@
 //! Criterion benchmarks of the fast CPU front end on a 640x480 frame (one thread).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ibvs::fast::closing::{DiskMorph, Max, Min};
-use ibvs::fast::{FastExtractor, Isa, MorphScheme};
+use ibvs::fast::{DiskMorph, FastExtractor, Isa, Max, Min, MorphScheme};
 use ibvs::vision::{FeatureExtractor, Params};
 use image::{GrayImage, Luma};
 use std::hint::black_box;

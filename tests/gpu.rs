@@ -298,35 +298,6 @@ fn backend_gpu_opens_the_gpu() {
     assert!(opened.notice.unwrap_or_default().contains("GPU adapter"));
 }
 
-/// The GPU's gain table of eq. 2.7 (docs/reference.md 2.3), built in 32-bit words, equals
-/// `GainTable::from_sum` for every entry, including pixel sums above 2^32 (carries between
-/// the words) and pixel counts near 2^32.
-#[test]
-fn gain_table_matches_for_large_sums() {
-    let Some(ctx) = gpu() else { return };
-    let gain = &ctx.kernels().gain;
-    let cases: [(u32, u32, u32, u32); 6] = [
-        // (width, height, number of partials, value of each partial)
-        (3, 1, 1, 7),
-        (640, 480, 300, 160_000),
-        (4096, 4096, 4096, 1_044_480),       // S just below 2^32
-        (4096, 4200, 4200, 1_044_480),       // S above 2^32
-        (65_535, 65_535, 70_000, 1_044_480), // N near 2^32, S ~ 2^36
-        (65_535, 65_535, 1, 1),              // tiny mean: every entry clamps to 255 but E(0)
-    ];
-    for (w, h, count, value) in cases {
-        let partials = vec![value; count as usize];
-        let s: u64 = u64::from(count) * u64::from(value);
-        let n = u64::from(w) * u64::from(h);
-        let cpu = ibvs::vision::GainTable::from_sum(s, n).expect("S > 0");
-        let got = gain
-            .table_for_partials(&ctx, &partials, w, h)
-            .expect("table readback");
-        let want: Vec<u32> = cpu.table.iter().map(|&e| u32::from(e)).collect();
-        assert_eq!(got, want, "gain table for S = {s}, N = {n}");
-    }
-}
-
 /// The frames the simulator feeds the front end (taught, initial, each stage switch, final) of
 /// every built-in scenario: the GPU equals the CPU on each.
 #[test]
@@ -406,9 +377,9 @@ fn frames_on_the_callers_device_match_the_reference() {
     use wgpu::util::DeviceExt;
     let Some(ctx) = gpu() else { return };
     let dev = Arc::new(
-        GpuContext::from_device(ctx.device.clone(), ctx.queue.clone()).expect("own device"),
+        GpuContext::from_device(ctx.device().clone(), ctx.queue().clone()).expect("own device"),
     );
-    let device = &dev.device;
+    let device = dev.device();
     // Width not a multiple of 4: the raw layout differs from the strided one.
     let (w, h) = (203u32, 117u32);
     let shapes = [
@@ -443,13 +414,26 @@ fn frames_on_the_callers_device_match_the_reference() {
             contents: bytemuck::cast_slice(&fill),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let bind = dev.bind(&pipeline, &[(0, &uniform), (1, &frames)]);
+        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("fill"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: frames.as_entire_binding(),
+                },
+            ],
+        });
         let mut pass = enc.begin_compute_pass(&Default::default());
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(frame_words.div_ceil(256), 1, 1);
     }
-    dev.queue.submit([enc.finish()]);
+    dev.queue().submit([enc.finish()]);
     let params = Params::default();
     let mut ex = GpuExtractor::new(dev.clone(), params, shapes.len()).expect("GPU extractor");
     let batch = ex
@@ -465,7 +449,7 @@ fn frames_on_the_callers_device_match_the_reference() {
         assert!(want.expect("a frame with an object").moments.area() > 0);
     }
     // The records are still on the device: copy them out and compare with what was read.
-    let words = ibvs::gpu::params::RESULT_WORDS as u64 * shapes.len() as u64;
+    let words = ibvs::gpu::RESULT_WORDS as u64 * shapes.len() as u64;
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("check"),
         size: words * 4,
@@ -474,7 +458,7 @@ fn frames_on_the_callers_device_match_the_reference() {
     });
     let mut enc = device.create_command_encoder(&Default::default());
     enc.copy_buffer_to_buffer(&results, 0, &staging, 0, words * 4);
-    dev.queue.submit([enc.finish()]);
+    dev.queue().submit([enc.finish()]);
     staging.map_async(wgpu::MapMode::Read, .., |_| {});
     device
         .poll(wgpu::PollType::wait_indefinitely())
@@ -482,18 +466,9 @@ fn frames_on_the_callers_device_match_the_reference() {
     let rec: Vec<u32> =
         bytemuck::cast_slice(&staging.get_mapped_range(..).expect("mapped")).to_vec();
     for (z, g) in got.iter().enumerate() {
-        let g = g.as_ref().expect("result");
-        let r = &rec[z * ibvs::gpu::params::RESULT_WORDS as usize..];
-        assert_eq!(r[1], u32::from(g.threshold), "frame {z}: threshold word");
-        assert_eq!(
-            u64::from(r[2]) | (u64::from(r[3]) << 32),
-            g.sum,
-            "frame {z}: sum words"
-        );
-        assert_eq!(
-            ibvs::gpu::moments::read_moments(&r[4..]),
-            g.moments,
-            "frame {z}"
-        );
+        let r = &rec[z * ibvs::gpu::RESULT_WORDS as usize..][..ibvs::gpu::RESULT_WORDS as usize];
+        assert_eq!(&ibvs::gpu::decode_record(r), g, "frame {z}: device record");
     }
+    // A record cut short is an error, not a panic.
+    assert!(ibvs::gpu::decode_record(&rec[..3]).is_err());
 }

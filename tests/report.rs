@@ -3,9 +3,7 @@
 //! exist, the animation holds the run, and task 1's outputs stay small.
 
 use ibvs::backend::{self, BackendKind};
-use ibvs::report::chart::svg_texts;
-use ibvs::report::html::broken_links;
-use ibvs::report::run::Options;
+use ibvs::report::{ReportOptions, broken_links, svg_texts};
 use ibvs::sim::output::write_run_with;
 use ibvs::sim::{RunOptions, RunResult, Scenario, simulate};
 use std::path::Path;
@@ -58,7 +56,7 @@ fn task1_report_plots_frames_and_animation() {
     let r = run("task1", |_| {});
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("task1");
-    write_run_with(&r, &out, false, &Options::default()).unwrap();
+    write_run_with(&r, &out, false, &ReportOptions::default()).unwrap();
 
     // Every chart: title naming the scenario, axis titles with units, legend, tick values.
     let time = ["time (s)", "stage 2", "stage 3", "stage 4"];
@@ -185,7 +183,7 @@ fn task1_report_plots_frames_and_animation() {
 
     // Without the animation: no GIF and no link to one.
     let quiet = root.path().join("quiet");
-    write_run_with(&r, &quiet, false, &Options { animation: false }).unwrap();
+    write_run_with(&r, &quiet, false, &ReportOptions { animation: false }).unwrap();
     assert!(!quiet.join("animation.gif").exists());
     let html = std::fs::read_to_string(quiet.join("report.html")).unwrap();
     assert!(!html.contains("animation.gif"));
@@ -207,11 +205,11 @@ fn point_law_frames_show_detected_and_taught_corners() {
     assert!(!r.pictures.corners.is_empty());
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("points");
-    write_run_with(&r, &out, false, &Options::default()).unwrap();
+    write_run_with(&r, &out, false, &ReportOptions::default()).unwrap();
     let img = image::open(out.join("frames/annotated/initial.png"))
         .unwrap()
         .to_rgb8();
-    let c = ibvs::report::frames::CORNER;
+    let c = ibvs::report::CORNER;
     // Outside the key (bottom right), where the corner colour also stands.
     let (w, h) = img.dimensions();
     let corner_pixels = img

@@ -70,7 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     bar.finish_and_clear();
     let result = result?;
-    let pictures = report::run::Options {
+    let pictures = report::ReportOptions {
         animation: !args.no_animation,
     };
     let out =

@@ -105,7 +105,7 @@ impl ChordLayout {
 }
 
 /// Disk morphology for one frame size and radius, with every buffer allocated once: as the
-/// union of chords, or through the disk's exact decomposition ([`DecomposedMorph`]) where
+/// union of chords, or through the disk's exact decomposition (`DecomposedMorph`) where
 /// [`disk_decomposition`] has one.
 #[derive(Debug, Clone)]
 pub struct DiskMorph {

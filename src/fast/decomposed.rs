@@ -243,17 +243,6 @@ impl DecomposedMorph {
         }
     }
 
-    /// Min/max operations per pixel per pass.
-    pub fn ops_per_pixel(&self) -> usize {
-        self.steps
-            .iter()
-            .map(|s| match s {
-                Step::Pair { .. } => 1,
-                Step::Tips { .. } => 5,
-            })
-            .sum()
-    }
-
     /// Row `y` of ring `i` (it must still be in the ring).
     #[inline(always)]
     fn row(&self, i: usize, y: usize) -> &[u8] {

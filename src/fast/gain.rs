@@ -114,6 +114,7 @@ impl SumHistogram {
     }
 
     /// The histogram of `s` (entry `s` counts the pixels with `I + C = s`).
+    #[cfg(test)]
     pub fn of_sum(&self) -> &[u64; 511] {
         &self.total
     }

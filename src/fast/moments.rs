@@ -152,7 +152,7 @@ impl PowerSumTable {
 }
 
 /// Raw moments `m_pq` (`p + q <= 6`) of a bit mask, equal to [`RawMoments::of_mask`] of its
-/// 0/255 image (closed forms per run; [`PowerSumTable`] is the faster form for repeated use).
+/// 0/255 image (closed forms per run; `PowerSumTable` is the faster form for repeated use).
 pub fn moments_of_bits(mask: &BitMask) -> RawMoments {
     PowerSumTable::default().moments(mask)
 }

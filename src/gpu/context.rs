@@ -15,10 +15,8 @@ const WORKGROUP_STORAGE: u32 = 3074 * 4;
 
 /// A device and queue on a chosen adapter, with the compiled pipelines of every stage.
 pub struct GpuContext {
-    /// The device.
-    pub device: wgpu::Device,
-    /// Its queue.
-    pub queue: wgpu::Queue,
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     limits: wgpu::Limits,
     kernels: OnceLock<Kernels>,
@@ -34,7 +32,7 @@ impl std::fmt::Debug for GpuContext {
 
 /// The compute pipelines of every stage, compiled once per device.
 #[derive(Debug)]
-pub struct Kernels {
+pub(crate) struct Kernels {
     /// Frame upload.
     pub layout: Layout,
     /// Disk dilation and erosion.
@@ -220,6 +218,17 @@ impl GpuContext {
         })
     }
 
+    /// The device, for callers that create their own buffers and passes on it (frames that
+    /// are already on the device, see `GpuExtractor::submit_device_frames`).
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The device's queue.
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
     /// The adapter's information.
     pub fn info(&self) -> &wgpu::AdapterInfo {
         &self.info
@@ -236,7 +245,7 @@ impl GpuContext {
     }
 
     /// The compiled pipelines (compiled on first use).
-    pub fn kernels(&self) -> &Kernels {
+    pub(crate) fn kernels(&self) -> &Kernels {
         self.kernels.get_or_init(|| Kernels {
             layout: Layout::new(self),
             morph: Morph::new(self),
@@ -249,7 +258,7 @@ impl GpuContext {
     }
 
     /// Compiles a shader module.
-    pub fn module(&self, label: &str, source: &str) -> wgpu::ShaderModule {
+    pub(crate) fn module(&self, label: &str, source: &str) -> wgpu::ShaderModule {
         self.device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
@@ -258,7 +267,11 @@ impl GpuContext {
     }
 
     /// Creates the pipeline of one entry point, with its layout derived from the shader.
-    pub fn pipeline(&self, module: &wgpu::ShaderModule, entry: &str) -> wgpu::ComputePipeline {
+    pub(crate) fn pipeline(
+        &self,
+        module: &wgpu::ShaderModule,
+        entry: &str,
+    ) -> wgpu::ComputePipeline {
         self.device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
@@ -275,7 +288,7 @@ impl GpuContext {
     }
 
     /// Binds buffers to the given binding numbers of a pipeline's group 0.
-    pub fn bind(
+    pub(crate) fn bind(
         &self,
         pipeline: &wgpu::ComputePipeline,
         entries: &[(u32, &wgpu::Buffer)],

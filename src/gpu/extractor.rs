@@ -142,8 +142,18 @@ fn words(view: &[u8]) -> Vec<u32> {
         .collect()
 }
 
-/// A frame's result from its record.
-fn parse_record(rec: &[u32]) -> Result<FrameResult, VisionError> {
+/// A frame's result from its result record: the [`RESULT_WORDS`] `u32` words the front end
+/// leaves per frame in [`DeviceBatch::results`] (status, threshold, pixel sum, 28 moments).
+///
+/// A record shorter than [`RESULT_WORDS`] words, or with an unknown status word, is a
+/// [`VisionError::Backend`] error.
+pub fn decode_record(rec: &[u32]) -> Result<FrameResult, VisionError> {
+    if rec.len() < RESULT_WORDS as usize {
+        return Err(backend(format!(
+            "a result record has {RESULT_WORDS} words, got {}",
+            rec.len()
+        )));
+    }
     let status = rec[RESULT_STATUS as usize];
     let threshold = rec[RESULT_THRESHOLD as usize];
     match status {
@@ -328,7 +338,7 @@ impl GpuExtractor {
         });
         for z in 0..p.count {
             let result = records.clone().and_then(|rec| {
-                let r = parse_record(&rec[z * RESULT_WORDS as usize..][..RESULT_WORDS as usize])?;
+                let r = decode_record(&rec[z * RESULT_WORDS as usize..][..RESULT_WORDS as usize])?;
                 let stages = match &images {
                     Some(Ok(data)) => Some(self.stage_images(data, &dims, z, p.count, &r)?),
                     Some(Err(e)) => return Err(e.clone()),
@@ -484,7 +494,7 @@ impl GpuExtractor {
         match self.read_records(batch.set, batch.count, batch.submission, &flag) {
             Ok(rec) => rec
                 .chunks_exact(RESULT_WORDS as usize)
-                .map(parse_record)
+                .map(decode_record)
                 .collect(),
             Err(e) => vec![Err(e); batch.count],
         }

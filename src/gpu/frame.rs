@@ -202,8 +202,6 @@ impl Dispatch {
 /// and the dispatches of the whole front end on them.
 #[derive(Debug)]
 pub struct BatchSlots {
-    /// Frames the buffers hold.
-    pub batch: u32,
     /// Linear upload when rows are not whole words (else frames go straight into `input`).
     pub raw: Option<wgpu::Buffer>,
     /// `I`, strided.
@@ -362,7 +360,6 @@ impl BatchSlots {
             .collect();
         let [p0, p1, p2] = pads;
         Self {
-            batch,
             raw,
             input,
             closed,

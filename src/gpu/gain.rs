@@ -1,6 +1,9 @@
 //! Dispatches `shaders/gain.wgsl`: pixel sum, gain table and gain of eq. 2.7.
 
-use super::{FrameDims, GpuContext, GpuError, frame::Dispatch, params::RESULT_WORDS};
+use super::{FrameDims, GpuContext, frame::Dispatch};
+#[cfg(test)]
+use super::{GpuError, params::RESULT_WORDS};
+#[cfg(test)]
 use crate::vision::Polarity;
 
 /// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
@@ -75,7 +78,8 @@ impl Gain {
     /// Runs the table pass alone on the given partial sums for a `width` x `height` frame and
     /// reads the 511 entries back: checks eq. 2.7's table for any `S` and `N`, including sums
     /// above 2^32 that only very large frames reach.
-    pub fn table_for_partials(
+    #[cfg(test)]
+    pub(crate) fn table_for_partials(
         &self,
         ctx: &GpuContext,
         partials: &[u32],
@@ -136,5 +140,39 @@ impl Gain {
         };
         staging.unmap();
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The GPU's gain table of eq. 2.7 (docs/reference.md 2.3), built in 32-bit words, equals
+    /// `GainTable::from_sum` for every entry, including pixel sums above 2^32 (carries between
+    /// the words) and pixel counts near 2^32.
+    #[test]
+    fn gain_table_matches_for_large_sums() {
+        let Some(ctx) = crate::gpu::testing::context() else {
+            return;
+        };
+        let gain = &ctx.kernels().gain;
+        let cases: [(u32, u32, u32, u32); 6] = [
+            // (width, height, number of partials, value of each partial)
+            (3, 1, 1, 7),
+            (640, 480, 300, 160_000),
+            (4096, 4096, 4096, 1_044_480),       // S just below 2^32
+            (4096, 4200, 4200, 1_044_480),       // S above 2^32
+            (65_535, 65_535, 70_000, 1_044_480), // N near 2^32, S ~ 2^36
+            (65_535, 65_535, 1, 1),              // tiny mean: every entry clamps to 255 but E(0)
+        ];
+        for (w, h, count, value) in cases {
+            let partials = vec![value; count as usize];
+            let s: u64 = u64::from(count) * u64::from(value);
+            let n = u64::from(w) * u64::from(h);
+            let cpu = crate::vision::GainTable::from_sum(s, n).expect("S > 0");
+            let got = gain
+                .table_for_partials(&ctx, &partials, w, h)
+                .expect("table readback");
+            let want: Vec<u32> = cpu.table.iter().map(|&e| u32::from(e)).collect();
+            assert_eq!(got, want, "gain table for S = {s}, N = {n}");
+        }
     }
 }

@@ -10,10 +10,16 @@
 use super::{
     FrameDims, GpuContext,
     frame::{Dispatch, Kernel},
-    params::{MOMENT_COUNT, MOMENT_TILE, RESULT_MOMENTS, WIDE_WORDS},
-    wide::{add4, mul4, mul32, to_u128},
+    params::{MOMENT_COUNT, RESULT_MOMENTS, WIDE_WORDS},
+    wide::to_u128,
+};
+#[cfg(test)]
+use super::{
+    params::MOMENT_TILE,
+    wide::{add4, mul4, mul32},
 };
 use crate::vision::{MAX_ORDER, RawMoments};
+#[cfg(test)]
 use image::GrayImage;
 
 /// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
@@ -54,6 +60,7 @@ impl Moments {
 }
 
 /// Position of `m_pq` among the 28 (order p = 0..6, q = 0..6-p, as the shader).
+#[cfg(test)]
 pub fn moment_index(p: usize, q: usize) -> usize {
     (0..p).map(|k| N - k).sum::<usize>() + q
 }
@@ -68,11 +75,13 @@ pub fn moment_pq(e: usize) -> (usize, usize) {
     (p, e - start)
 }
 
+#[cfg(test)]
 fn binomial(n: u32, k: u32) -> u32 {
     (0..k).fold(1, |c, i| c * (n - i) / (i + 1))
 }
 
 /// Step 1 of the shader: the 28 tile-local sums `s_kl` of tile `(tx, ty)` of a mask.
+#[cfg(test)]
 pub fn tile_sums(mask: &GrayImage, tx: u32, ty: u32) -> [u32; COUNT] {
     let mut acc = [0u32; COUNT];
     let (w, h) = mask.dimensions();
@@ -109,6 +118,7 @@ pub fn tile_sums(mask: &GrayImage, tx: u32, ty: u32) -> [u32; COUNT] {
 
 /// Steps 2-4 of the shader for one workgroup: the tile sums of tiles `group_x * 16 ..` of tile
 /// row `ty`, shifted to the frame origin, as 4-word integers.
+#[cfg(test)]
 pub fn moments_group(sums: &[[u32; COUNT]], group_x: u32, ty: u32) -> [[u32; 4]; COUNT] {
     let mut row = [[0u32; 4]; COUNT];
     for (t, s) in sums.iter().enumerate() {
@@ -142,6 +152,7 @@ pub fn moments_group(sums: &[[u32; COUNT]], group_x: u32, ty: u32) -> [[u32; 4];
 
 /// The whole shader on the CPU: every workgroup's moments added into one record with 4-word
 /// additions (the shader's atomic adds with carries give the same sum in any order).
+#[cfg(test)]
 pub fn frame_moments(mask: &GrayImage) -> RawMoments {
     let dims = FrameDims::new(mask.width(), mask.height());
     let mut total = [[0u32; 4]; COUNT];

@@ -667,6 +667,7 @@ impl Morph {
     }
 }
 
+#[cfg(test)]
 pub mod twin {
     //! The entry points of `morph.wgsl` on the CPU, statement for statement, and a runner for
     //! whole programs on one frame: the tests run every program here against the reference.

@@ -1,11 +1,9 @@
-//! Dispatches `shaders/otsu.wgsl` (Otsu's threshold in one workgroup per frame) and its CPU twin
-//! [`otsu_scan`], which runs the shader's steps in the same 32-bit words.
+//! Dispatches `shaders/otsu.wgsl` (Otsu's threshold in one workgroup per frame); its CPU twin
+//! `otsu_scan` (built with the tests) runs the shader's steps in the same 32-bit words.
 
-use super::{
-    GpuContext,
-    frame::Dispatch,
-    wide::{gt8, mul6x2, mul32},
-};
+#[cfg(test)]
+use super::wide::{gt8, mul6x2, mul32};
+use super::{GpuContext, frame::Dispatch};
 
 /// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
 pub const SOURCE: &str = concat!(
@@ -44,6 +42,7 @@ impl Otsu {
 
 /// What the Otsu pass decides for one histogram (the pixel sum being non-zero).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg(test)]
 pub enum OtsuOutcome {
     /// The threshold.
     Threshold(u8),
@@ -52,13 +51,16 @@ pub enum OtsuOutcome {
 }
 
 /// A candidate of the reduction: `(t, num, den)`, `t = 256` when invalid.
+#[cfg(test)]
 type Candidate = (u32, [u32; 6], (u32, u32));
 
+#[cfg(test)]
 fn add64(a: (u32, u32), b: (u32, u32)) -> (u32, u32) {
     let lo = a.0.wrapping_add(b.0);
     (lo, a.1.wrapping_add(b.1).wrapping_add(u32::from(lo < a.0)))
 }
 
+#[cfg(test)]
 fn mul2x1(a: (u32, u32), b: u32) -> [u32; 3] {
     let lo = mul32(a.0, b);
     let hi = mul32(a.1, b);
@@ -66,6 +68,7 @@ fn mul2x1(a: (u32, u32), b: u32) -> [u32; 3] {
     [lo.0, mid, hi.1.wrapping_add(u32::from(mid < lo.1))]
 }
 
+#[cfg(test)]
 fn absdiff3(a: [u32; 3], b: [u32; 3]) -> [u32; 3] {
     let (mut x, mut y) = (a, b);
     for k in (0..3).rev() {
@@ -89,6 +92,7 @@ fn absdiff3(a: [u32; 3], b: [u32; 3]) -> [u32; 3] {
     out
 }
 
+#[cfg(test)]
 fn square3(a: [u32; 3]) -> [u32; 6] {
     let mut out = [0u32; 6];
     for j in 0..3 {
@@ -107,6 +111,7 @@ fn square3(a: [u32; 3]) -> [u32; 6] {
     out
 }
 
+#[cfg(test)]
 fn beats(a: &Candidate, b: &Candidate) -> bool {
     if b.0 > 255 {
         return false;
@@ -121,6 +126,7 @@ fn beats(a: &Candidate, b: &Candidate) -> bool {
 
 /// CPU twin of `otsu.wgsl`: the same prefix scan, per-threshold fractions and tree reduction in
 /// 32-bit words. The histogram's total must be below 2^32 (as on the GPU).
+#[cfg(test)]
 pub fn otsu_scan(hist: &[u32; 256]) -> OtsuOutcome {
     // Hillis-Steele inclusive scans of n0 and s0, as the workgroup does them.
     let mut n: [u32; 256] = *hist;

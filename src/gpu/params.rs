@@ -71,6 +71,7 @@ pub const STATUS_ALL_BLACK: u32 = 1;
 pub const STATUS_SINGLE_LEVEL: u32 = 2;
 
 /// The constants above by their WGSL names, for the naga check.
+#[cfg(test)]
 pub const CONSTANTS: [(&str, u32); 15] = [
     ("WORDS_PER_GROUP", WORDS_PER_GROUP),
     ("TABLE_LEN", TABLE_LEN),

@@ -3,6 +3,7 @@
 //! so the CPU twins of the Otsu scan and the moment reduction compute exactly what the GPU does.
 
 /// Full 32x32 -> 64-bit product from 16-bit halves, as `(low, high)`.
+#[cfg(test)]
 pub fn mul32(a: u32, b: u32) -> (u32, u32) {
     let (a0, a1) = (a & 0xffff, a >> 16);
     let (b0, b1) = (b & 0xffff, b >> 16);
@@ -23,6 +24,7 @@ pub fn mul32(a: u32, b: u32) -> (u32, u32) {
 }
 
 /// `a + b` for 4-word numbers (modulo 2^128).
+#[cfg(test)]
 pub fn add4(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
     let mut out = [0u32; 4];
     let mut carry = 0u32;
@@ -38,6 +40,7 @@ pub fn add4(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
 }
 
 /// `a * m` for a 4-word number and a 32-bit factor (modulo 2^128).
+#[cfg(test)]
 pub fn mul4(a: [u32; 4], m: u32) -> [u32; 4] {
     let mut out = [0u32; 4];
     let mut carry = 0u32;
@@ -51,6 +54,7 @@ pub fn mul4(a: [u32; 4], m: u32) -> [u32; 4] {
 }
 
 /// Full product of a 6-word and a 2-word number (8 words).
+#[cfg(test)]
 pub fn mul6x2(a: [u32; 6], b: (u32, u32)) -> [u32; 8] {
     let mut out = [0u32; 8];
     for (j, bj) in [b.0, b.1].into_iter().enumerate() {
@@ -70,6 +74,7 @@ pub fn mul6x2(a: [u32; 6], b: (u32, u32)) -> [u32; 8] {
 }
 
 /// `a > b` for 8-word numbers.
+#[cfg(test)]
 pub fn gt8(a: [u32; 8], b: [u32; 8]) -> bool {
     for k in (0..8).rev() {
         if a[k] != b[k] {
@@ -88,6 +93,7 @@ pub fn to_u128(words: &[u32]) -> u128 {
 }
 
 /// The wider value of an 8-word array as (high 128 bits, low 128 bits).
+#[cfg(test)]
 pub fn to_u256(words: [u32; 8]) -> (u128, u128) {
     (to_u128(&words[4..]), to_u128(&words[..4]))
 }

@@ -38,8 +38,6 @@ pub enum Style {
     Circles,
     /// Crosses (x), no line.
     Crosses,
-    /// Filled triangles, no line.
-    Triangles,
 }
 
 /// One named series of points.
@@ -309,13 +307,6 @@ where
                 anno.label(s.label.as_str())
                     .legend(move |(x, y)| Cross::new((x + 12, y), 6, c.stroke_width(2)));
             }
-            Style::Triangles => {
-                let anno = chart
-                    .draw_series(pts.iter().map(|q| TriangleMarker::new(*q, 6, c.filled())))
-                    .map_err(err)?;
-                anno.label(s.label.as_str())
-                    .legend(move |(x, y)| TriangleMarker::new((x + 12, y), 6, c.filled()));
-            }
         }
     }
     if !p.series.is_empty() {
@@ -390,7 +381,7 @@ fn emptiest_corner(p: &Panel, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosi
                     count(l.0, l.1, 1);
                 }
             }
-            Style::Circles | Style::Crosses | Style::Triangles => {
+            Style::Circles | Style::Crosses => {
                 for q in &pts {
                     count(q.0, q.1, 8);
                 }

@@ -13,12 +13,12 @@ use std::path::Path;
 
 /// What to write besides the plots, frames and report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Options {
+pub struct ReportOptions {
     /// Write `animation.gif`.
     pub animation: bool,
 }
 
-impl Default for Options {
+impl Default for ReportOptions {
     fn default() -> Self {
         Self { animation: true }
     }
@@ -580,7 +580,7 @@ fn report_body(
 
 /// Writes the plots, annotated frames, animation and `report.html` of `r` into `dir` (which
 /// already holds `summary.json`, `log.csv` and `frames/`).
-pub fn write(r: &RunResult, dir: &Path, opts: &Options) -> Result<(), String> {
+pub fn write(r: &RunResult, dir: &Path, opts: &ReportOptions) -> Result<(), String> {
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir).map_err(|e| format!("{}: {e}", plots_dir.display()))?;
     let mut plots = Vec::new();

@@ -1,5 +1,5 @@
 //! Writing a run to disk: `summary.json`, `log.csv`, the raw PNG frames, and through
-//! [`crate::report::run`] the plots (PNG and SVG), the annotated frames, the animation and
+//! `report::run` the plots (PNG and SVG), the annotated frames, the animation and
 //! `report.html`.
 //!
 //! [`write_run`] writes everything into a fresh temporary folder beside the destination and
@@ -21,7 +21,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> SimError {
 
 /// Writes a run into `out` with every picture (the animation included); see [`write_run_with`].
 pub fn write_run(result: &RunResult, out: &Path, overwrite: bool) -> Result<PathBuf, SimError> {
-    write_run_with(result, out, overwrite, &report::run::Options::default())
+    write_run_with(result, out, overwrite, &report::ReportOptions::default())
 }
 
 /// Writes a run into `out`: first into a temporary folder in `out`'s parent, renamed to `out`
@@ -32,7 +32,7 @@ pub fn write_run_with(
     result: &RunResult,
     out: &Path,
     overwrite: bool,
-    pictures: &report::run::Options,
+    pictures: &report::ReportOptions,
 ) -> Result<PathBuf, SimError> {
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -71,7 +71,7 @@ pub fn write_run_with(
 pub fn write_all(
     result: &RunResult,
     dir: &Path,
-    pictures: &report::run::Options,
+    pictures: &report::ReportOptions,
 ) -> Result<(), SimError> {
     let summary = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&result.summary()).map_err(|e| io_err(&summary, e))?;

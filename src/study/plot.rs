@@ -1,4 +1,4 @@
-//! The studies' plots, drawn through [`crate::report::chart`]: tick values, axis titles with
+//! The studies' plots, drawn through the report module's charts: tick values, axis titles with
 //! units, a legend naming each method and a title; PNG with an SVG beside it.
 
 use super::StudyError;

@@ -1,9 +1,9 @@
 //! Every WGSL shader parses and validates with naga (no GPU needed); the `Params` struct each
-//! gets from `shaders/params.wgsl` matches `ibvs::gpu::Params` field for field, `struct Step`
-//! of `morph.wgsl` matches `ibvs::gpu::params::Step`, and the shared constants have the values
-//! of `ibvs::gpu::params::CONSTANTS`.
+//! gets from `shaders/params.wgsl` matches `gpu::Params` field for field, `struct Step` of
+//! `morph.wgsl` matches `gpu::params::Step`, and the shared constants have the values of
+//! `gpu::params::CONSTANTS`.
 
-use ibvs::gpu;
+use crate::gpu;
 
 const SHADERS: [(&str, &str); 7] = [
     ("layout.wgsl", gpu::layout::SOURCE),
