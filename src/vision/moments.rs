@@ -46,10 +46,53 @@ const BINOM: [[u128; N]; N] = {
     t
 };
 
+/// `x as f64` (round to nearest), through 64 bits where `x` fits: the same value, without the
+/// software 128-bit conversion.
+#[inline]
+fn u128_to_f64(x: u128) -> f64 {
+    match u64::try_from(x) {
+        Ok(v) => v as f64,
+        Err(_) => x as f64,
+    }
+}
+
+/// `x as f64` (round to nearest), through 64 bits where `x` fits.
+#[inline]
+fn i128_to_f64(x: i128) -> f64 {
+    match i64::try_from(x) {
+        Ok(v) => v as f64,
+        Err(_) => x as f64,
+    }
+}
+
 /// `n choose k` for `k <= n <= 6`.
 fn binom(n: usize, k: usize) -> u128 {
     BINOM[n][k]
 }
+
+/// `binom(p, k) * binom(q, l)` as `f64`, for `k <= p <= 6`, `l <= q <= 6`: products of at most
+/// 400, exact in `f64`, so the table gives the value the conversion of the product would.
+static BINOM_PRODUCT: [[[[f64; N]; N]; N]; N] = {
+    let mut t = [[[[0f64; N]; N]; N]; N];
+    let mut p = 0;
+    while p < N {
+        let mut q = 0;
+        while q < N {
+            let mut k = 0;
+            while k <= p {
+                let mut l = 0;
+                while l <= q {
+                    t[p][q][k][l] = (BINOM[p][k] * BINOM[q][l]) as f64;
+                    l += 1;
+                }
+                k += 1;
+            }
+            q += 1;
+        }
+        p += 1;
+    }
+    t
+};
 
 impl RawMoments {
     /// `m_pq` (0 when `p + q > 6`).
@@ -130,8 +173,9 @@ impl RawMoments {
         let (a, b) = (nearest(self.m[1][0]), nearest(self.m[0][1]));
         let s = self.shifted(a, b);
         // Remaining offset of the centroid from (a, b), |d| <= 1/2.
-        let du = s[1][0] as f64 / m00 as f64;
-        let dv = s[0][1] as f64 / m00 as f64;
+        let m00f = u128_to_f64(m00);
+        let du = i128_to_f64(s[1][0]) / m00f;
+        let dv = i128_to_f64(s[0][1]) / m00f;
         // The same terms, in the same order, as the direct double sum; the powers and the
         // conversions are only computed once.
         let (mut pu, mut pv) = ([0f64; N], [0f64; N]);
@@ -142,7 +186,7 @@ impl RawMoments {
         let mut sf = [[0f64; N]; N];
         for p in 0..N {
             for q in 0..N - p {
-                sf[p][q] = s[p][q] as f64;
+                sf[p][q] = i128_to_f64(s[p][q]);
             }
         }
         let mut mu = [[0f64; N]; N];
@@ -151,7 +195,7 @@ impl RawMoments {
                 let mut acc = 0f64;
                 for k in 0..=p {
                     for l in 0..=q {
-                        let c = (binom(p, k) * binom(q, l)) as f64;
+                        let c = BINOM_PRODUCT[p][q][k][l];
                         acc += c * sf[k][l] * pu[p - k] * pv[q - l];
                     }
                 }
@@ -163,10 +207,10 @@ impl RawMoments {
         Ok(CentralMoments {
             mu,
             centroid: (
-                self.m[1][0] as f64 / m00 as f64,
-                self.m[0][1] as f64 / m00 as f64,
+                u128_to_f64(self.m[1][0]) / m00f,
+                u128_to_f64(self.m[0][1]) / m00f,
             ),
-            m00: m00 as f64,
+            m00: m00f,
         })
     }
 
@@ -234,6 +278,32 @@ impl CentralMoments {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 64-bit fast paths of the conversions round exactly as the 128-bit ones, at the
+    /// edges of the 64-bit range and at values whose low bits need rounding.
+    #[test]
+    fn wide_conversions_round_as_128_bit() {
+        let mut cases: Vec<u128> = vec![0, 1, (1 << 53) + 1, (1 << 54) + 3, u128::from(u64::MAX)];
+        cases.extend([u128::from(u64::MAX) + 1, (1u128 << 100) + 12345, u128::MAX]);
+        let mut x: u128 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..1000 {
+            x = x
+                .wrapping_mul(0x5851_f42d_4c95_7f2d)
+                .wrapping_add(0x1405_7b7e_f767_814f);
+            cases.push(x >> (x % 128) as u32);
+        }
+        for &c in &cases {
+            assert_eq!(u128_to_f64(c).to_bits(), (c as f64).to_bits(), "{c}");
+            for v in [
+                c as i128,
+                -(c as i128),
+                (c >> 1) as i128,
+                -((c >> 1) as i128),
+            ] {
+                assert_eq!(i128_to_f64(v).to_bits(), (v as f64).to_bits(), "{v}");
+            }
+        }
+    }
 
     #[test]
     fn rectangle_moments_are_exact() {
