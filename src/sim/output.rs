@@ -52,7 +52,7 @@ pub fn prepare(out: &Path, overwrite: bool) -> Result<Staging, SimError> {
 pub fn write_prepared(
     result: &RunResult,
     staging: Staging,
-    pictures: &report::run::Options,
+    pictures: &report::ReportOptions,
 ) -> Result<PathBuf, SimError> {
     write_all(result, staging.dir(), pictures)?;
     Ok(staging.publish()?)
