@@ -695,6 +695,26 @@ mod tests {
     }
 
     #[test]
+    fn of_two_writers_past_the_check_exactly_one_publishes() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        let first = staged(&dest, "run", false, "first.txt");
+        let second = staged(&dest, "run", false, "second.txt");
+        first.publish().unwrap();
+        let e = second.publish().unwrap_err();
+        assert!(matches!(e, OutDirError::Changed { .. }), "{e}");
+        assert_eq!(names(&dest), [MARKER, "first.txt", "sub"]);
+        // Also when both found the destination an empty folder.
+        let empty = root.path().join("empty");
+        std::fs::create_dir(&empty).unwrap();
+        let first = staged(&empty, "run", false, "first.txt");
+        let second = staged(&empty, "run", false, "second.txt");
+        first.publish().unwrap();
+        assert!(matches!(second.publish(), Err(OutDirError::Changed { .. })));
+        assert_eq!(names(&empty), [MARKER, "first.txt", "sub"]);
+    }
+
+    #[test]
     fn an_empty_destination_filled_before_the_rename_is_left_alone() {
         let root = tempfile::tempdir().unwrap();
         let dest = root.path().join("out");
