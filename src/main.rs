@@ -68,8 +68,19 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            // One line, with the control characters of user strings (names, paths) escaped.
-            eprintln!("error: {}", cli::escaped(&format!("{e:#}")));
+            // One line, with the control characters of user strings (names, paths) escaped. A
+            // failing stderr has nowhere to be reported: the exit status still says it.
+            use std::io::Write;
+            let hint = if cli::is_previous_output(&e) {
+                " (pass --overwrite to replace it)"
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: {}{hint}",
+                cli::escaped(&format!("{e:#}"))
+            );
             std::process::ExitCode::FAILURE
         }
     }

@@ -60,7 +60,7 @@ pub enum OutDirError {
         path: String,
     },
     /// The destination holds a previous output of the same command and `overwrite` was not set.
-    #[error("{path} holds a previous output of `ibvs {command}` (pass --overwrite to replace it)")]
+    #[error("{path} holds a previous output of `{command}`; it was left alone")]
     PreviousOutput {
         /// The destination.
         path: String,

@@ -243,7 +243,8 @@ fn overwrite_replaces_only_a_previous_output_of_the_same_command() {
     assert!(text(&quick_run(&run, &[]).stdout).contains("outputs written"));
     let again = quick_run(&run, &[]);
     assert!(
-        text(&again.stderr).contains("holds a previous output of `ibvs run` (pass --overwrite"),
+        text(&again.stderr)
+            .contains("holds a previous output of `run`; it was left alone (pass --overwrite"),
         "{}",
         text(&again.stderr)
     );
@@ -414,6 +415,28 @@ fn write_errors_on_stdout_are_errors() {
         assert!(last.starts_with("error: writing stdout"), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+}
+
+/// A stderr that cannot be written (`2>/dev/full`) does not turn an error into a panic: the
+/// exit status still says what happened.
+#[test]
+fn a_full_stderr_keeps_the_exit_status() {
+    let Ok(_) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("SKIPPED: no /dev/full");
+        return;
+    };
+    let root = tempfile::tempdir().unwrap();
+    let missing = root.path().join("missing.toml");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = ibvs()
+        .args(["run", s(&missing), "--out", s(&root.path().join("o"))])
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
 }
 
 #[test]

@@ -214,7 +214,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         BackendKind::Auto => match backend::auto_gpu() {
             Ok(c) => Some(Arc::new(c)),
             Err(why) => {
-                eprintln!("{why}: using the CPU");
+                errln!("{why}: using the CPU");
                 None
             }
         },

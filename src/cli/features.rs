@@ -207,7 +207,7 @@ fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
         (None, None) => None,
     };
     let Some(focal) = args.focal else {
-        eprintln!(
+        errln!(
             "note: no interaction matrices (and no Tahri-Chaumette features): they need --focal F and --depth Z or --plane A,B,C"
         );
         return Ok(None);
@@ -216,7 +216,7 @@ fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
         anyhow::bail!("--focal {focal}: the focal length must be a finite number of pixels > 0");
     }
     if plane.is_none() {
-        eprintln!(
+        errln!(
             "note: no interaction matrices: they need --depth Z or --plane A,B,C besides --focal"
         );
     }

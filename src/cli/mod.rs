@@ -11,6 +11,15 @@ macro_rules! outln {
     };
 }
 
+/// `eprintln!` that never panics: a message that cannot reach stderr (`2>/dev/full`) is dropped,
+/// and the exit status still tells the outcome.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod bench;
 pub mod compare;
 pub mod features;
@@ -22,6 +31,25 @@ pub mod scenarios;
 pub mod sensitivity;
 pub mod stream;
 pub mod study;
+
+/// Whether `e` is the refusal of an output folder that holds a previous output of the command
+/// (the command line then names the option that replaces it).
+pub fn is_previous_output(e: &anyhow::Error) -> bool {
+    use ibvs::outdir::OutDirError;
+    e.chain().any(|c| {
+        let folder = c
+            .downcast_ref::<OutDirError>()
+            .or_else(|| match c.downcast_ref::<ibvs::sim::SimError>() {
+                Some(ibvs::sim::SimError::OutputFolder(f)) => Some(f),
+                _ => None,
+            })
+            .or_else(|| match c.downcast_ref::<ibvs::study::StudyError>() {
+                Some(ibvs::study::StudyError::Folder(f)) => Some(f),
+                _ => None,
+            });
+        matches!(folder, Some(OutDirError::PreviousOutput { .. }))
+    })
+}
 
 /// Writes one line to stdout; see `outln!`.
 pub fn write_stdout_line(args: std::fmt::Arguments) -> anyhow::Result<()> {
@@ -75,7 +103,7 @@ pub fn escaped_path(path: &std::path::Path) -> String {
 /// Prints on stderr the stale temporary folders that preparing an output removed.
 pub fn report_removed_stale(removed: &[std::path::PathBuf]) {
     for p in removed {
-        eprintln!(
+        errln!(
             "note: removed {}, the temporary folder of an interrupted earlier run",
             escaped_path(p)
         );

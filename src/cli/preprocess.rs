@@ -45,7 +45,7 @@ impl FrontEndArgs {
 /// Prints a backend's notice, if any, once on stderr.
 pub fn print_notice(notice: Option<&str>) {
     if let Some(notice) = notice {
-        eprintln!("note: {notice}");
+        errln!("note: {notice}");
     }
 }
 

@@ -41,7 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     super::report_removed_stale(staging.removed_stale());
     let opened = backend::open(args.backend, sc.vision)?;
     if let Some(n) = &opened.notice {
-        eprintln!("{n}");
+        errln!("{n}");
     }
     let mut extractor = opened.extractor;
     let cap = u64::from(args.max_iterations.unwrap_or(sc.sim.max_iterations));

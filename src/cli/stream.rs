@@ -308,7 +308,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let opened = backend::open(args.backend, params)?;
     if let Some(n) = &opened.notice {
-        eprintln!("{n}");
+        errln!("{n}");
     }
     let kind = kind_of(opened.extractor.name());
     let threads = match args.threads {
@@ -368,7 +368,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         0.0
     };
-    eprintln!(
+    errln!(
         "stream: {frames} frames of {width}x{height} in {secs:.3} s ({fps:.1} frames/s, backend {backend_name}, {threads} thread{})",
         if threads.get() == 1 { "" } else { "s" }
     );

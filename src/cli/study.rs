@@ -134,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             100.0 * s.success_rate
         )?;
     }
-    eprintln!(
+    errln!(
         "{} runs in {:.1} s wall time; report in {}",
         runs,
         t0.elapsed().as_secs_f64(),
