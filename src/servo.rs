@@ -58,6 +58,8 @@ pub enum StopCause {
     ObjectLost,
     /// The point law found another number of corners than it was taught.
     CornerCount,
+    /// The object touches the image border: the point law's corners are not all visible.
+    CornerOutside,
     /// A joint reached its position limit (or no joint motion can follow the twist).
     JointLimit,
     /// The robot's Jacobian is singular (or nearly).
@@ -80,6 +82,7 @@ impl StopCause {
         match e {
             ControlError::ObjectLost { .. } => StopCause::ObjectLost,
             ControlError::CornerCountMismatch { .. } => StopCause::CornerCount,
+            ControlError::CornerOutsideImage { .. } => StopCause::CornerOutside,
             ControlError::SingularJacobian { .. } => StopCause::SingularInteraction,
             ControlError::Feature(_) => StopCause::FeatureUndefined,
             ControlError::NonFinite { .. } | ControlError::InvalidDepth { .. } => {
@@ -95,6 +98,7 @@ impl StopCause {
             StopCause::Converged => "converged",
             StopCause::ObjectLost => "object lost",
             StopCause::CornerCount => "corner count mismatch",
+            StopCause::CornerOutside => "corner outside the image",
             StopCause::JointLimit => "joint limit",
             StopCause::Singularity => "singularity",
             StopCause::SingularInteraction => "singular interaction matrix",
@@ -166,6 +170,9 @@ pub struct View {
     pub moments: RawMoments,
     /// The object mask, when the law needs it (see [`ServoLaw::needs_mask`]).
     pub mask: Option<GrayImage>,
+    /// The true image points of the target's corners (px), when the source knows them and the
+    /// law needs them (see [`ServoLaw::needs_points`]).
+    pub points: Option<Vec<(f64, f64)>>,
 }
 
 impl View {
@@ -180,11 +187,13 @@ impl View {
             Ok(View {
                 moments: RawMoments::of_mask(&s.mask),
                 mask: Some(s.mask),
+                points: None,
             })
         } else {
             Ok(View {
                 moments: extractor.extract(frame)?.moments,
                 mask: None,
+                points: None,
             })
         }
     }
@@ -293,6 +302,11 @@ impl Servo {
         self.law.needs_mask()
     }
 
+    /// Whether the law needs the true image points of the corners ([`View::points`]).
+    pub fn needs_points(&self) -> bool {
+        self.law.needs_points()
+    }
+
     /// The thesis features recorded at teaching (alpha in rad).
     pub fn desired(&self) -> Option<[f64; 6]> {
         self.desired
@@ -312,6 +326,7 @@ impl Servo {
         self.law.teach(&Observation {
             moments: &view.moments,
             mask: view.mask.as_ref(),
+            points: view.points.as_deref(),
             camera: self.camera,
             depth,
         })?;
@@ -327,7 +342,20 @@ impl Servo {
         frame: &GrayImage,
         q: &[f64],
     ) -> Result<([f64; 6], f64), ServoError> {
-        let view = View::of_frame(extractor, frame, self.needs_mask())?;
+        self.teach_frame_with_points(extractor, frame, q, None)
+    }
+
+    /// [`Servo::teach_frame`] with the true image points of the target's corners (px), for a
+    /// law that needs them.
+    pub fn teach_frame_with_points(
+        &mut self,
+        extractor: &mut dyn FeatureExtractor,
+        frame: &GrayImage,
+        q: &[f64],
+        points: Option<Vec<(f64, f64)>>,
+    ) -> Result<([f64; 6], f64), ServoError> {
+        let mut view = View::of_frame(extractor, frame, self.needs_mask())?;
+        view.points = points;
         self.teach(&view, q)
     }
 
@@ -338,8 +366,23 @@ impl Servo {
         frame: &GrayImage,
         q: &[f64],
     ) -> Tick {
+        self.step_with_points(extractor, frame, q, None)
+    }
+
+    /// [`Servo::step`] with the true image points of the target's corners (px) when the source
+    /// knows them (a simulator), for a law that needs them.
+    pub fn step_with_points(
+        &mut self,
+        extractor: &mut dyn FeatureExtractor,
+        frame: &GrayImage,
+        q: &[f64],
+        points: Option<Vec<(f64, f64)>>,
+    ) -> Tick {
         match View::of_frame(extractor, frame, self.needs_mask()) {
-            Ok(view) => self.step_view(&view, q),
+            Ok(mut view) => {
+                view.points = points;
+                self.step_view(&view, q)
+            }
             Err(e) => {
                 let it = self.next_iteration();
                 Tick {
@@ -408,6 +451,7 @@ impl Servo {
         let step = match self.law.step(&Observation {
             moments: &view.moments,
             mask: view.mask.as_ref(),
+            points: view.points.as_deref(),
             camera: self.camera,
             depth,
         }) {

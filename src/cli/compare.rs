@@ -17,8 +17,8 @@ pub struct Args {
     /// Directory to write `compare.md`, `compare.json`, `views.png` and `report.html` into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
-    /// Methods to run, comma-separated: thesis, tahri, points.
-    #[arg(long, default_value = "thesis,tahri,points")]
+    /// Methods to run, comma-separated: thesis, tahri, points, points-ideal.
+    #[arg(long, default_value = "thesis,tahri,points,points-ideal")]
     pub methods: String,
     /// Which front end processes the frames.
     #[arg(long, value_enum, default_value_t = BackendKind::Cpu)]
@@ -26,10 +26,9 @@ pub struct Args {
     /// Overrides the scenario's iteration cap.
     #[arg(long)]
     pub max_iterations: Option<u32>,
-    /// Douglas-Peucker tolerance of the point-based method's corner detector (px), overriding the
-    /// scenarios' `control.corner_tolerance_px`: the front end's closing (r = 10) chamfers every
-    /// corner of the mask by about 10 px, which a 3 px tolerance sees as two corners.
-    #[arg(long, default_value_t = 6.0)]
+    /// How far (px) the object's contour may lie from the point method's fitted polygon,
+    /// overriding the scenario's `control.corner_tolerance_px`.
+    #[arg(long, default_value_t = 2.5)]
     pub corner_tolerance: f64,
 }
 

@@ -21,8 +21,8 @@ pub struct Args {
     /// Directory to write the report into (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
-    /// Methods, comma-separated: thesis, tahri, points.
-    #[arg(long, default_value = "thesis,tahri,points")]
+    /// Methods, comma-separated: thesis, tahri, points, points-ideal.
+    #[arg(long, default_value = "thesis,tahri,points,points-ideal")]
     pub methods: String,
     /// Shapes, comma-separated: rectangle (task1), star (task3), datecore (task4).
     #[arg(long, default_value = "rectangle,star,datecore")]
@@ -33,10 +33,9 @@ pub struct Args {
     /// Overrides the scenarios' iteration cap.
     #[arg(long)]
     pub max_iterations: Option<u32>,
-    /// Douglas-Peucker tolerance of the point-based method's corner detector (px), overriding the
-    /// scenarios' `control.corner_tolerance_px`: the front end's closing (r = 10) chamfers every
-    /// corner of the mask by about 10 px, which a 3 px tolerance sees as two corners.
-    #[arg(long, default_value_t = 6.0)]
+    /// How far (px) the object's contour may lie from the point method's fitted polygon,
+    /// overriding the scenarios' `control.corner_tolerance_px`.
+    #[arg(long, default_value_t = 2.5)]
     pub corner_tolerance: f64,
 }
 
@@ -45,13 +44,13 @@ pub fn parse_methods(s: &str) -> anyhow::Result<Vec<Method>> {
     s.split(',')
         .map(str::trim)
         .filter(|m| !m.is_empty())
-        .map(|m| match m {
-            "thesis" => Ok(Method::Thesis),
-            "tahri" => Ok(Method::Tahri),
-            "points" => Ok(Method::Points),
-            other => {
-                anyhow::bail!("--methods: unknown method `{other}` (known: thesis, tahri, points)")
-            }
+        .map(|m| {
+            Method::from_name(m).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--methods: unknown method `{m}` (known: {})",
+                    Method::ALL.map(Method::name).join(", ")
+                )
+            })
         })
         .collect()
 }

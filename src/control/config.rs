@@ -15,8 +15,12 @@ pub enum Method {
     Thesis,
     /// Tahri and Chaumette's single-stage law with ViSP's moment features.
     Tahri,
-    /// Classic point-based IBVS on the target's corners.
+    /// Classic point-based IBVS on the target's corners, found in the mask.
     Points,
+    /// The same point law on the true projected corners (a simulator knows them): what point
+    /// IBVS can do from a start when the corner extraction is perfect.
+    #[serde(rename = "points-ideal")]
+    PointsIdeal,
 }
 
 impl Method {
@@ -26,7 +30,21 @@ impl Method {
             Method::Thesis => "thesis",
             Method::Tahri => "tahri",
             Method::Points => "points",
+            Method::PointsIdeal => "points-ideal",
         }
+    }
+
+    /// Every method, in the order reports list them.
+    pub const ALL: [Method; 4] = [
+        Method::Thesis,
+        Method::Tahri,
+        Method::Points,
+        Method::PointsIdeal,
+    ];
+
+    /// The method of a name ([`Method::name`]).
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 
@@ -39,6 +57,52 @@ pub enum JacobianAt {
     Current,
     /// Once, at the taught view with the taught depth.
     Desired,
+    /// The mean of the two, `(L(s) + L(s*)) / 2` (ViSP's `vpServo::MEAN`; Tahri and Chaumette
+    /// use it for large motions).
+    Mean,
+}
+
+/// A gain that grows as the error shrinks, as ViSP's `vpAdaptiveGain`:
+/// `lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf`, with `x` the largest absolute
+/// error (infinity norm) in the law's own units. `lambda(0) = l0`, `lambda(inf) = linf`,
+/// `lambda'(0) = -l0'`. With `l0 = linf` it is the constant gain `l0`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveGain {
+    /// `lambda(0)`: the gain near the goal (1/s).
+    pub at_zero: f64,
+    /// `lambda(inf)`: the gain far from it (1/s).
+    pub at_infinity: f64,
+    /// `l0'`: the slope of `-lambda` at 0 (1/s per error unit).
+    pub slope_at_zero: f64,
+}
+
+impl AdaptiveGain {
+    /// `lambda(x)` for the infinity norm `x` of the error.
+    pub fn value(&self, x: f64) -> f64 {
+        let span = self.at_zero - self.at_infinity;
+        if span.abs() < 1e-12 {
+            return self.at_zero;
+        }
+        span * (-self.slope_at_zero * x / span).exp() + self.at_infinity
+    }
+
+    fn validate(&self, key: &str) -> Result<(), ControlError> {
+        for (k, v) in [("at_zero", self.at_zero), ("at_infinity", self.at_infinity)] {
+            check(
+                &format!("{key}.{k}"),
+                v,
+                v > 0.0 && v <= 100.0,
+                "a gain must be in (0, 100] (1/s)",
+            )?;
+        }
+        check(
+            &format!("{key}.slope_at_zero"),
+            self.slope_at_zero,
+            self.slope_at_zero >= 0.0,
+            "must be >= 0",
+        )
+    }
 }
 
 /// How stage 4 treats the camera's tilt (`wx, wy`).
@@ -121,9 +185,10 @@ pub struct Thresholds {
     /// It may be tighter than `stage3_s`: near the goal the object is large and `sx, sy` are
     /// measured better than during stage 3.
     pub stage4_s: f64,
-    /// The Tahri law converges when every error of its six features is at most this
-    /// (normalized units and radians).
+    /// The Tahri law converges when the errors of `xn, yn, an` (m) are at most this ...
     pub tahri: f64,
+    /// ... and those of `alpha` (rad) and of the two tilt features (dimensionless) at most this.
+    pub tahri_angle: f64,
     /// The point law converges when every corner error is at most this (px).
     pub points_px: f64,
 }
@@ -138,7 +203,8 @@ impl Default for Thresholds {
             stage4_area_rel: 2e-3,
             stage4_alpha_deg: 0.1,
             stage4_s: 1e-4,
-            tahri: 2e-5,
+            tahri: 5e-4,
+            tahri_angle: 2e-3,
             points_px: 0.5,
         }
     }
@@ -169,6 +235,12 @@ pub struct ControlConfig {
     pub min_area_px: u64,
     /// Interaction matrix of the point law.
     pub points_jacobian: JacobianAt,
+    /// Interaction matrix of the Tahri-Chaumette law.
+    pub tahri_jacobian: JacobianAt,
+    /// Adaptive gain of the Tahri-Chaumette law (replaces `gains.tahri` when set).
+    pub tahri_adaptive: Option<AdaptiveGain>,
+    /// Adaptive gain of the point law (replaces `gains.points` when set); its `x` is in px.
+    pub points_adaptive: Option<AdaptiveGain>,
     /// Interaction matrix of stage 3: the thesis' constant one of the desired pose (eq. 4.9), or
     /// the current view's (fronto-parallel at the depth estimate).
     pub stage3_jacobian: JacobianAt,
@@ -176,8 +248,11 @@ pub struct ControlConfig {
     pub stage3_depth: Stage3Depth,
     /// What stage 4 does about the tilt that stage 3 has set.
     pub stage4_tilt: Stage4Tilt,
-    /// Douglas-Peucker tolerance for the corner detector (px).
+    /// The point law's corner fit: how far (px) a contour point may lie from the fitted
+    /// polygon (see `features::corners::explains`).
     pub corner_tolerance_px: f64,
+    /// The radius (px) up to which the front end rounds convex corners: its closing radius.
+    pub corner_rounding_px: f64,
 }
 
 impl Default for ControlConfig {
@@ -193,10 +268,14 @@ impl Default for ControlConfig {
             max_angular_speed: 1.0,
             min_area_px: 50,
             points_jacobian: JacobianAt::Current,
+            tahri_jacobian: JacobianAt::Current,
+            tahri_adaptive: None,
+            points_adaptive: None,
             stage3_jacobian: JacobianAt::Current,
             stage3_depth: Stage3Depth::Approach,
             stage4_tilt: Stage4Tilt::Regulate,
-            corner_tolerance_px: 3.0,
+            corner_tolerance_px: 2.5,
+            corner_rounding_px: 10.0,
         }
     }
 }
@@ -252,6 +331,7 @@ impl ControlConfig {
             ("thresholds.stage4_alpha_deg", t.stage4_alpha_deg),
             ("thresholds.stage4_s", t.stage4_s),
             ("thresholds.tahri", t.tahri),
+            ("thresholds.tahri_angle", t.tahri_angle),
             ("thresholds.points_px", t.points_px),
         ] {
             check(key, v, v > 0.0, "a threshold must be > 0")?;
@@ -301,6 +381,20 @@ impl ControlConfig {
             self.corner_tolerance_px > 0.0 && self.corner_tolerance_px <= 50.0,
             "must be in (0, 50] px",
         )?;
+        check(
+            "corner_rounding_px",
+            self.corner_rounding_px,
+            (0.0..=100.0).contains(&self.corner_rounding_px),
+            "must be in [0, 100] px",
+        )?;
+        for (key, g) in [
+            ("tahri_adaptive", self.tahri_adaptive),
+            ("points_adaptive", self.points_adaptive),
+        ] {
+            if let Some(g) = g {
+                g.validate(key)?;
+            }
+        }
         Ok(())
     }
 }

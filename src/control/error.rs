@@ -55,6 +55,32 @@ pub enum ControlError {
         /// Corners recorded at teaching.
         taught: usize,
     },
+    /// The object touches the image border: a corner may be outside the image, and the outline
+    /// there is the border's, not the object's.
+    #[error(
+        "corner outside the image: the object touches the image border, so its {taught} corners are not all visible"
+    )]
+    CornerOutsideImage {
+        /// Corners recorded at teaching.
+        taught: usize,
+    },
+    /// The method does not apply to this target (point servoing on an object without corners).
+    #[error("the {method} method does not apply: {reason}")]
+    NotApplicable {
+        /// The law's name.
+        method: String,
+        /// Why.
+        reason: String,
+    },
+    /// The law needs the true image points of the target's corners (`points-ideal`), but the
+    /// observation has none.
+    #[error(
+        "the {method} law needs the true image points of the corners, but the observation has none"
+    )]
+    PointsRequired {
+        /// The law's name.
+        method: String,
+    },
     /// The law needs the object mask but the observation has none.
     #[error("the {method} law needs the object mask, but the observation has none")]
     MaskRequired {

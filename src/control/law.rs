@@ -46,6 +46,9 @@ pub struct Observation<'a> {
     pub moments: &'a RawMoments,
     /// The object mask (needed by the point law's corner detector only).
     pub mask: Option<&'a GrayImage>,
+    /// The true image points (px) of the target's corners, in the target's outline order, when
+    /// the source knows them (a simulator); only `points-ideal` uses them.
+    pub points: Option<&'a [(f64, f64)]>,
     /// The controller's camera model.
     pub camera: CameraModel,
     /// Depth estimate (m), e.g. thesis eq. 3.54.
@@ -86,7 +89,7 @@ pub struct Step {
 
 /// A visual servo law: taught once at the desired pose, then stepped once per frame.
 pub trait ServoLaw: Send {
-    /// The method's name (`thesis`, `tahri`, `points`).
+    /// The method's name (`thesis`, `tahri`, `points`, `points-ideal`).
     fn name(&self) -> &str;
     /// Records the desired features from the view at the taught pose (stage 1).
     fn teach(&mut self, obs: &Observation) -> Result<(), ControlError>;
@@ -94,6 +97,10 @@ pub trait ServoLaw: Send {
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError>;
     /// Whether the law needs the object mask in its observations (not only the moments).
     fn needs_mask(&self) -> bool {
+        false
+    }
+    /// Whether the law needs the true image points of the corners ([`Observation::points`]).
+    fn needs_points(&self) -> bool {
         false
     }
 }

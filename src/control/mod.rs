@@ -12,7 +12,9 @@ mod points;
 mod sequencer;
 mod tahri;
 
-pub use config::{ControlConfig, Gains, JacobianAt, Method, Stage3Depth, Stage4Tilt, Thresholds};
+pub use config::{
+    AdaptiveGain, ControlConfig, Gains, JacobianAt, Method, Stage3Depth, Stage4Tilt, Thresholds,
+};
 pub use error::ControlError;
 pub use law::{CameraModel, Observation, ServoLaw, Step};
 pub use points::PointsLaw;
@@ -25,6 +27,7 @@ pub fn make_law(cfg: &ControlConfig) -> Box<dyn ServoLaw> {
     match cfg.method {
         Method::Thesis => Box::new(Sequencer::new(*cfg)),
         Method::Points => Box::new(PointsLaw::new(*cfg)),
+        Method::PointsIdeal => Box::new(PointsLaw::ideal(*cfg)),
         Method::Tahri => Box::new(TahriLaw::new(*cfg)),
     }
 }

@@ -166,6 +166,10 @@ impl Sequencer {
                         JacobianAt::Current => {
                             select_rows(&thesis_jacobian(mu, &camera, depth)?, rows)
                         }
+                        JacobianAt::Mean => {
+                            let cur = select_rows(&thesis_jacobian(mu, &camera, depth)?, rows);
+                            (cur + select_rows(&taught.jacobian, rows)) * 0.5
+                        }
                     };
                     (
                         servo("stage 3", &j, &e, k.stage3, self.cfg.damping)?,

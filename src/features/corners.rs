@@ -250,7 +250,7 @@ impl Default for FitParams {
         Self {
             tolerance_px: 2.5,
             rounding_px: 10.0,
-            max_corners: 8,
+            max_corners: 12,
             min_turn_deg: 25.0,
         }
     }

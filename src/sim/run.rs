@@ -467,6 +467,30 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
     })
 }
 
+/// The target's corners projected through the true camera at `cam` (px), in outline order, when
+/// `wanted` (the `points-ideal` law): the outline's vertices for a polygonal target (rectangle,
+/// star, polygon), none for the date core, whose outline is a sampled curve.
+fn true_corners(
+    sc: &Scenario,
+    scene: &Scene,
+    cam: &Isometry3<f64>,
+    wanted: bool,
+) -> Option<Vec<(f64, f64)>> {
+    if !wanted {
+        return None;
+    }
+    if matches!(sc.target.shape, super::scenario::Shape::DateCore { .. }) {
+        return Some(Vec::new());
+    }
+    Some(
+        scene
+            .project(cam, &scene.target)
+            .iter()
+            .map(|p| (p.x, p.y))
+            .collect(),
+    )
+}
+
 /// Everything [`simulate`] does before its loop, without keeping anything: [`setup`], then the
 /// taught frame rendered and taught to the servo on `extractor`. `Ok` exactly when a run gets
 /// past its set-up.
@@ -477,8 +501,9 @@ pub fn check(
 ) -> Result<(), SimError> {
     let mut s = setup(sc, source)?;
     let taught_frame = render(&s.scene, &s.cam_taught, 0);
+    let points = true_corners(sc, &s.scene, &s.cam_taught, s.servo.needs_points());
     s.servo
-        .teach_frame(extractor, &taught_frame.image, &s.q_taught)
+        .teach_frame_with_points(extractor, &taught_frame.image, &s.q_taught, points)
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
@@ -508,8 +533,14 @@ pub fn simulate(
 
     // Stage 1: teaching at the taught pose.
     let taught_frame = render(&scene, &cam_taught, 0);
+    let ideal = servo.needs_points();
     let (desired, taught_depth) = servo
-        .teach_frame(extractor, &taught_frame.image, &q_taught)
+        .teach_frame_with_points(
+            extractor,
+            &taught_frame.image,
+            &q_taught,
+            true_corners(sc, &scene, &cam_taught, ideal),
+        )
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
@@ -551,7 +582,12 @@ pub fn simulate(
             pictures.frame(it, &frame.image, extractor);
         }
         let pe = pose_error_nearest(&cam, &taught_poses);
-        let tick = servo.step(extractor, &frame.image, &q);
+        let tick = servo.step_with_points(
+            extractor,
+            &frame.image,
+            &q,
+            true_corners(sc, &scene, &cam, ideal),
+        );
         if let Some(depth) = tick.depth {
             last_depth = (depth, frame.true_depth);
         }

@@ -10,6 +10,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// The category of a run whose method does not apply to the trial's target (point servoing on a
+/// target without corners): neither a success nor a failure.
+pub const NOT_APPLICABLE: &str = "not applicable";
+
 /// How one closed-loop run ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
@@ -131,8 +135,18 @@ pub struct MethodShapeSummary {
     pub trials: usize,
     /// Runs that converged.
     pub converged: usize,
-    /// `converged / trials`.
+    /// Runs where the method does not apply (point servoing on a target without corners):
+    /// neither converged nor failed.
+    #[serde(default)]
+    pub not_applicable: usize,
+    /// `converged / (trials - not_applicable)` (0 when the method applies to no trial).
     pub success_rate: f64,
+    /// Trials whose start sees the whole target (every corner) inside the image.
+    #[serde(default)]
+    pub whole_target_visible: usize,
+    /// Of those, the runs that converged.
+    #[serde(default)]
+    pub whole_target_visible_converged: usize,
     /// Converged runs within the accuracy bounds of the configuration.
     pub accurate: usize,
     /// Iterations to converge (converged runs).
@@ -239,14 +253,23 @@ pub fn summarize(config: &StudyConfig, trials: &[TrialRecord]) -> Vec<MethodShap
     for &method in &config.methods {
         let shapes: Vec<&String> = config.shapes.iter().chain(std::iter::once(&all)).collect();
         for shape in shapes {
-            let runs: Vec<&Outcome> = trials
+            let picked: Vec<(&TrialRecord, &Outcome)> = trials
                 .iter()
                 .filter(|t| shape == &all || &t.shape == shape)
-                .flat_map(|t| t.outcomes.iter())
-                .filter(|o| o.method == method)
-                .map(|o| &o.outcome)
+                .flat_map(|t| t.outcomes.iter().map(move |o| (t, o)))
+                .filter(|(_, o)| o.method == method)
+                .map(|(t, o)| (t, &o.outcome))
                 .collect();
-            out.push(summarize_runs(config, method, shape, &runs));
+            let runs: Vec<&Outcome> = picked.iter().map(|p| p.1).collect();
+            let mut s = summarize_runs(config, method, shape, &runs);
+            let whole: Vec<&Outcome> = picked
+                .iter()
+                .filter(|(t, _)| t.start.visible_fraction >= 1.0 - 1e-9)
+                .map(|p| p.1)
+                .collect();
+            s.whole_target_visible = whole.len();
+            s.whole_target_visible_converged = whole.iter().filter(|o| o.converged).count();
+            out.push(s);
         }
     }
     out
@@ -263,9 +286,14 @@ fn summarize_runs(
         ok.iter().filter_map(|o| f(o)).collect()
     };
     let mut failures = BTreeMap::new();
-    for o in runs.iter().filter(|o| !o.converged) {
+    let not_applicable = runs.iter().filter(|o| o.category == NOT_APPLICABLE).count();
+    for o in runs
+        .iter()
+        .filter(|o| !o.converged && o.category != NOT_APPLICABLE)
+    {
         *failures.entry(o.category.clone()).or_insert(0) += 1;
     }
+    let applicable = runs.len() - not_applicable;
     let accurate = ok
         .iter()
         .filter(|o| {
@@ -278,11 +306,14 @@ fn summarize_runs(
         shape: shape.into(),
         trials: runs.len(),
         converged: ok.len(),
-        success_rate: if runs.is_empty() {
+        not_applicable,
+        success_rate: if applicable == 0 {
             0.0
         } else {
-            ok.len() as f64 / runs.len() as f64
+            ok.len() as f64 / applicable as f64
         },
+        whole_target_visible: 0,
+        whole_target_visible_converged: 0,
         accurate,
         iterations: Quantiles::of(&pick(&|o| Some(f64::from(o.iterations)))),
         sim_time_s: Quantiles::of(&pick(&|o| Some(o.sim_time_s))),
@@ -298,6 +329,7 @@ pub fn method_colour(m: Method) -> (u8, u8, u8) {
         Method::Thesis => (31, 119, 180),
         Method::Tahri => (255, 127, 14),
         Method::Points => (44, 160, 44),
+        Method::PointsIdeal => (148, 103, 189),
     }
 }
 
@@ -306,6 +338,7 @@ fn colour_name(m: Method) -> &'static str {
         Method::Thesis => "blue",
         Method::Tahri => "orange",
         Method::Points => "green",
+        Method::PointsIdeal => "purple",
     }
 }
 

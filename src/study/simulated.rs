@@ -4,9 +4,9 @@
 use super::StudyError;
 use super::compare::{OcclusionBench, View};
 use super::envelope::{Scene, Start};
-use super::montecarlo::{Outcome, TrialRunner};
+use super::montecarlo::{NOT_APPLICABLE, Outcome, TrialRunner};
 use crate::backend::{self, BackendKind};
-use crate::control::Method;
+use crate::control::{ControlError, Method};
 use crate::features::ThesisFeatures;
 use crate::features::corners::detect_corners;
 use crate::robot::{self, Chain};
@@ -94,7 +94,19 @@ fn simulate_quietly(
         max_iterations,
         skip_frames: true,
     };
-    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| crate::error_chain(&e))
+    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| {
+        let not_applicable = matches!(
+            &e,
+            crate::sim::SimError::Teach { source }
+                if matches!(**source, crate::servo::ServoError::Control(ControlError::NotApplicable { .. }))
+        );
+        let text = crate::error_chain(&e);
+        if not_applicable {
+            format!("{NOT_APPLICABLE}: {text}")
+        } else {
+            text
+        }
+    })
 }
 
 fn outcome(r: Result<RunResult, String>) -> Outcome {
@@ -115,7 +127,12 @@ fn outcome(r: Result<RunResult, String>) -> Outcome {
         }
         Err(e) => Outcome {
             converged: false,
-            category: "set-up error".into(),
+            category: if e.starts_with(NOT_APPLICABLE) {
+                NOT_APPLICABLE
+            } else {
+                "set-up error"
+            }
+            .into(),
             reason: e,
             iterations: 0,
             sim_time_s: 0.0,
