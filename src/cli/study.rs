@@ -119,6 +119,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         run_study(&config, &runner, &command, &|| bar.inc(1)).context("running the study")?;
     bar.finish_and_clear();
     write_report(&report, &out)?;
+    ibvs::study::montecarlo::write_replays(&report, &runner, &out)?;
     let dest = out.commit()?;
     for s in report.summary.iter().filter(|s| s.shape == "all") {
         println!(

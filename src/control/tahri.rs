@@ -1,11 +1,16 @@
 //! Tahri and Chaumette's single-stage moment law (ViSP `vpFeatureMomentCommon` features):
 //! `s = (xn, yn, an, alpha, r1, r2)` with `r1, r2 = Sx, Sy` for a symmetric object or `C4, C6`
-//! otherwise, the on-line interaction matrix of a fronto-parallel plane at the depth estimate,
-//! `u = -k L^+ e` with `e = s - s_d`.
+//! otherwise, `u = -lambda L^+ e` with `e = s - s_d`. `L` is that of a fronto-parallel plane at
+//! the current view and depth estimate, at the taught view, or the mean of the two
+//! (`tahri_jacobian`, ViSP's `vpServo` CURRENT, DESIRED, MEAN); `lambda` is constant or adaptive
+//! (`tahri_adaptive`, ViSP's `vpAdaptiveGain`). The law converges when the errors of
+//! `xn, yn, an` are within `thresholds.tahri` (m) and those of `alpha` and the tilt pair within
+//! `thresholds.tahri_angle`.
 
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
+use super::points::choose_matrix;
 use super::sequencer::central_of;
-use super::{ControlConfig, ControlError, Observation, ServoLaw, Step};
+use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
 use crate::features::{NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference};
 use nalgebra::{DMatrix, DVector, Vector6};
 use std::f64::consts::PI;
@@ -14,7 +19,7 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone)]
 pub struct TahriLaw {
     cfg: ControlConfig,
-    taught: Option<(TahriReference, [f64; 6])>,
+    taught: Option<(TahriReference, [f64; 6], DMatrix<f64>)>,
 }
 
 impl TahriLaw {
@@ -43,19 +48,14 @@ impl ServoLaw for TahriLaw {
         ensure_finite("desired Tahri features", &s)?;
         // Rank at the goal: a law that cannot move from the goal's neighbourhood is useless.
         let l = TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
-        servo(
-            "tahri (desired pose)",
-            &DMatrix::from_fn(6, 6, |r, c| l[(r, c)]),
-            &DVector::zeros(6),
-            1.0,
-            0.0,
-        )?;
-        self.taught = Some((reference, s));
+        let l = DMatrix::from_fn(6, 6, |r, c| l[(r, c)]);
+        servo("tahri (desired pose)", &l, &DVector::zeros(6), 1.0, 0.0)?;
+        self.taught = Some((reference, s, l));
         Ok(())
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
-        let (reference, desired) = self.taught.ok_or(ControlError::NotTaught)?;
+        let (reference, desired, at_goal) = self.taught.clone().ok_or(ControlError::NotTaught)?;
         let nm = self.moments(obs)?;
         let f = TahriFeatures::from_moments(&nm, &reference)?;
         let current = f.to_array();
@@ -76,15 +76,30 @@ impl ServoLaw for TahriLaw {
             desired: desired.to_vec(),
             errors: errors.clone(),
             error_norm: e.norm(),
-            converged: errors.iter().all(|x| x.abs() <= self.cfg.thresholds.tahri),
+            converged: errors[..3]
+                .iter()
+                .all(|x| x.abs() <= self.cfg.thresholds.tahri)
+                && errors[3..]
+                    .iter()
+                    .all(|x| x.abs() <= self.cfg.thresholds.tahri_angle),
             switched: false,
         };
         if step.converged {
             return Ok(step);
         }
-        let l = TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
-        let j = DMatrix::from_fn(6, 6, |r, c| l[(r, c)]);
-        let u = servo("tahri", &j, &e, self.cfg.gains.tahri, self.cfg.damping)?;
+        let current = if self.cfg.tahri_jacobian == JacobianAt::Desired {
+            at_goal.clone()
+        } else {
+            let l =
+                TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
+            DMatrix::from_fn(6, 6, |r, c| l[(r, c)])
+        };
+        let j = choose_matrix(self.cfg.tahri_jacobian, &current, &at_goal);
+        let gain = self
+            .cfg
+            .tahri_adaptive
+            .map_or(self.cfg.gains.tahri, |g| g.value(e.amax()));
+        let u = servo("tahri", &j, &e, gain, self.cfg.damping)?;
         step.twist = saturate(
             twist_of(&u),
             self.cfg.max_linear_speed,

@@ -44,6 +44,60 @@ pub trait TrialRunner: Sync {
     fn admit(&self, shape: &str, start: &Start) -> Result<Vec<f64>, String>;
     /// Runs one servo from the start with the given method and noise seed.
     fn run(&self, shape: &str, method: Method, start: &Start, setup: &[f64], seed: u64) -> Outcome;
+    /// A scenario file (TOML) that `ibvs run` replays the same run from, if the runner has one.
+    fn replay(&self, _shape: &str, _method: Method, _setup: &[f64], _seed: u64) -> Option<String> {
+        None
+    }
+}
+
+/// The replayable scenario file of a failed run: `failed/<method>-<trial>.toml` in the report.
+pub fn replay_file(method: Method, trial: usize) -> String {
+    format!("failed/{}-{trial}.toml", method.name())
+}
+
+/// The first failed run of every method and failure category: `(method, category, trial)`.
+pub fn failure_examples(r: &StudyReport) -> Vec<(Method, String, usize)> {
+    let mut out: Vec<(Method, String, usize)> = Vec::new();
+    for &m in &r.config.methods {
+        for t in &r.trials {
+            for o in t.outcomes.iter().filter(|o| o.method == m) {
+                let c = &o.outcome.category;
+                if !o.outcome.converged
+                    && c != NOT_APPLICABLE
+                    && !out.iter().any(|(om, oc, _)| *om == m && oc == c)
+                {
+                    out.push((m, c.clone(), t.index));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Writes the scenario file of every failed run ([`replay_file`]) that the runner can replay.
+/// Returns how many were written.
+pub fn write_replays(
+    r: &StudyReport,
+    runner: &dyn TrialRunner,
+    out: &OutputDir,
+) -> Result<usize, StudyError> {
+    let mut n = 0;
+    for t in &r.trials {
+        for o in &t.outcomes {
+            if o.outcome.converged || o.outcome.category == NOT_APPLICABLE {
+                continue;
+            }
+            if let Some(text) = runner.replay(&t.shape, o.method, &t.setup, t.seed) {
+                if n == 0 {
+                    std::fs::create_dir_all(out.dir().join("failed"))
+                        .map_err(|e| StudyError::Measurement(format!("creating failed/: {e}")))?;
+                }
+                out.write(&replay_file(o.method, t.index), &text)?;
+                n += 1;
+            }
+        }
+    }
+    Ok(n)
 }
 
 /// The parameters of a study.
@@ -383,6 +437,7 @@ pub fn render_markdown(r: &StudyReport) -> String {
         "shape",
         "trials",
         "converged",
+        "not applicable",
         "success",
         "accurate",
         "iterations (median / p90 / max)",
@@ -394,7 +449,12 @@ pub fn render_markdown(r: &StudyReport) -> String {
             s.shape.clone(),
             s.trials.to_string(),
             s.converged.to_string(),
-            format!("{:.1} %", 100.0 * s.success_rate),
+            s.not_applicable.to_string(),
+            if s.not_applicable == s.trials {
+                "n/a".into()
+            } else {
+                format!("{:.1} %", 100.0 * s.success_rate)
+            },
             s.accurate.to_string(),
             median_p90_max(&s.iterations),
             median_p90(&s.sim_time_s),
@@ -436,6 +496,71 @@ pub fn render_markdown(r: &StudyReport) -> String {
     } else {
         "No run failed.\n".into()
     };
+    let na: Vec<String> = r
+        .summary
+        .iter()
+        .filter(|s| s.shape != "all" && s.not_applicable > 0)
+        .map(|s| {
+            format!(
+                "{} on {} ({} runs)",
+                s.method.name(),
+                s.shape,
+                s.not_applicable
+            )
+        })
+        .collect();
+    if !na.is_empty() {
+        md += &format!(
+            "\nNot applicable (neither success nor failure, left out of the success rate): {}. \
+             The point methods need a polygon: the date core has no corners, and the star's \
+             tips are rounded away by the closing at the taught distance, so its taught mask is \
+             no polygon either (`points-ideal` still sees the star's true corners).\n",
+            na.join("; ")
+        );
+    }
+    let examples = failure_examples(r);
+    if !examples.is_empty() {
+        md += "\n### One replayable example per failure\n\n";
+        md += "Every failed run's scenario is in `failed/` (the start's joint angles, the \
+               method, the trial's noise seed); replay one with `ibvs run FILE --out DIR`.\n\n";
+        let mut t = Table::new(&["method", "reason", "trial", "replay"]);
+        for (m, c, i) in examples {
+            t.row(vec![
+                m.name().into(),
+                c,
+                i.to_string(),
+                format!(
+                    "`ibvs run {} --out replay-{}-{i}`",
+                    replay_file(m, i),
+                    m.name()
+                ),
+            ]);
+        }
+        md += &t.render();
+    }
+    md += "\n## Starts that see the whole target\n\n";
+    md += "A point method needs every corner in the image: the share of starts that see the \
+           whole target (all corners), and the success of each method from those starts.\n\n";
+    let mut t = Table::new(&[
+        "method",
+        "shape",
+        "whole target visible at the start",
+        "converged from those",
+    ]);
+    for s in r.summary.iter().filter(|s| s.shape != "all") {
+        t.row(vec![
+            s.method.name().into(),
+            s.shape.clone(),
+            format!(
+                "{} of {} ({:.0} %)",
+                s.whole_target_visible,
+                s.trials,
+                100.0 * s.whole_target_visible as f64 / s.trials.max(1) as f64
+            ),
+            s.whole_target_visible_converged.to_string(),
+        ]);
+    }
+    md += &t.render();
     md += "\n## Plots\n\nColours: ";
     md += &c
         .methods

@@ -142,6 +142,61 @@ fn outcome(r: Result<RunResult, String>) -> Outcome {
     }
 }
 
+/// A start is admitted only when every joint is at least this far from its limits (rad): a
+/// start closer to a limit is outside the arm's comfortable workspace, and any law stops there
+/// within a few iterations.
+pub const MIN_LIMIT_MARGIN: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// ... and when the smallest singular value of the arm's Jacobian is at least this (m or rad
+/// per rad; the loop stops below 1e-3).
+pub const MIN_SINGULAR_VALUE: f64 = 0.02;
+
+/// The configurations with the same tool pose as `q` for a six-joint arm with a spherical wrist:
+/// `(q4 + pi, -q5, q6 + pi)` and the tool joint turned by a full turn either way.
+fn wrist_variants(q: &[f64]) -> Vec<Vec<f64>> {
+    use std::f64::consts::PI;
+    let mut out = vec![q.to_vec()];
+    if q.len() != 6 {
+        return out;
+    }
+    for flip in [false, true] {
+        for turn in [-2.0 * PI, 0.0, 2.0 * PI] {
+            let mut v = q.to_vec();
+            if flip {
+                v[3] += if v[3] > 0.0 { -PI } else { PI };
+                v[4] = -v[4];
+                v[5] += PI;
+            }
+            v[5] += turn;
+            if flip || turn != 0.0 {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+/// The smallest distance of a joint to its limits (rad) and the smallest singular value of the
+/// arm's Jacobian at `q`.
+fn workspace_margins(chain: &Chain, q: &[f64]) -> (f64, f64) {
+    let margin = chain
+        .limits()
+        .iter()
+        .zip(q)
+        .map(|(l, x)| (x - l.lower).min(l.upper - x))
+        .fold(f64::INFINITY, f64::min);
+    let sigma = chain.jacobian(q).map_or(0.0, |j| j.singular_values().min());
+    (margin, sigma)
+}
+
+/// The largest joint difference between two configurations (rad).
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Monte-Carlo trials on the simulator.
 pub struct SimRunner {
     shapes: BTreeMap<String, Prepared>,
@@ -220,7 +275,36 @@ impl TrialRunner for SimRunner {
         let goal = p.target_pose * start.camera_in_target();
         let sol = robot::ik(&p.chain, &goal, &p.q_taught, &robot::IkOptions::default())
             .map_err(|e| format!("unreachable: {e}"))?;
-        Ok(sol.q.iter().copied().collect())
+        let q: Vec<f64> = sol.q.iter().copied().collect();
+        // The same camera pose on the other branch of the wrist, and the tool joint turned by a
+        // full turn: the configuration nearest the taught one is the start (the law ends on the
+        // branch it starts on).
+        let best = wrist_variants(&q)
+            .into_iter()
+            .filter(|v| p.chain.check_within_limits(v, 0.0).is_ok())
+            .filter(|v| {
+                p.chain.fk(v).is_ok_and(|c| {
+                    (c.translation.vector - goal.translation.vector).norm() < 1e-6
+                        && c.rotation.angle_to(&goal.rotation) < 1e-6
+                })
+            })
+            .map(|v| (distance(&v, &p.q_taught), v))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or((0.0, q), |b| b);
+        let (margin, sigma) = workspace_margins(&p.chain, &best.1);
+        if margin < MIN_LIMIT_MARGIN {
+            return Err(format!(
+                "uncomfortable: a joint is {:.1} deg from its limit (at least {:.0} needed)",
+                margin.to_degrees(),
+                MIN_LIMIT_MARGIN.to_degrees()
+            ));
+        }
+        if sigma < MIN_SINGULAR_VALUE {
+            return Err(format!(
+                "uncomfortable: the arm's Jacobian has a singular value of {sigma:.3} (at least {MIN_SINGULAR_VALUE} needed)"
+            ));
+        }
+        Ok(best.1)
     }
 
     fn run(
@@ -231,22 +315,71 @@ impl TrialRunner for SimRunner {
         setup: &[f64],
         seed: u64,
     ) -> Outcome {
-        let r = (|| -> Result<RunResult, String> {
-            let p = self.get(shape).map_err(|e| e.to_string())?;
-            let mut sc = p.sc.clone();
-            sc.control.method = method;
-            if let Some(t) = self.corner_tolerance {
-                sc.control.corner_tolerance_px = t;
-            }
-            sc.initial = InitialSpec {
-                joints_deg: Some(p.joints_deg(setup)),
-                camera: None,
-                frame: PoseFrame::Target,
-            };
-            sc.sim.seed = seed;
-            simulate_quietly(&sc, &p.source, self.backend, self.max_iterations)
-        })();
+        let r = self
+            .trial_scenario(shape, method, setup, seed)
+            .and_then(|(sc, source)| {
+                simulate_quietly(&sc, source, self.backend, self.max_iterations)
+            });
         outcome(r)
+    }
+
+    fn replay(&self, shape: &str, method: Method, setup: &[f64], seed: u64) -> Option<String> {
+        let (mut sc, _) = self.trial_scenario(shape, method, setup, seed).ok()?;
+        if let Some(n) = self.max_iterations {
+            sc.sim.max_iterations = n;
+        }
+        sc.name = format!("{}-{}", sc.name, method.name());
+        sc.description = format!(
+            "a failed Monte-Carlo trial: {} from the start of trial seed {seed}",
+            method.name()
+        );
+        toml::to_string(&sc).ok()
+    }
+}
+
+impl SimRunner {
+    /// The scenario one trial runs: the shape's, with the method, the start's joints and the
+    /// trial's noise seed.
+    fn trial_scenario(
+        &self,
+        shape: &str,
+        method: Method,
+        setup: &[f64],
+        seed: u64,
+    ) -> Result<(Scenario, &Source), String> {
+        let p = self.get(shape).map_err(|e| e.to_string())?;
+        let mut sc = p.sc.clone();
+        sc.control.method = method;
+        if let Some(t) = self.corner_tolerance {
+            sc.control.corner_tolerance_px = t;
+        }
+        sc.initial = InitialSpec {
+            joints_deg: Some(p.joints_deg(setup)),
+            camera: None,
+            frame: PoseFrame::Target,
+        };
+        sc.sim.seed = seed;
+        if let Ok(extra) = std::env::var("IBVS_TUNE") {
+            let mut v = toml::Value::try_from(sc.control).map_err(|e| e.to_string())?;
+            let add: toml::Table = toml::from_str(&extra).map_err(|e| e.to_string())?;
+            fn merge(a: &mut toml::Value, b: toml::Table) {
+                for (k, x) in b {
+                    match (a.get_mut(&k), x) {
+                        (Some(toml::Value::Table(t)), toml::Value::Table(y)) => {
+                            let mut tv = toml::Value::Table(t.clone());
+                            merge(&mut tv, y);
+                            *a.get_mut(&k).unwrap() = tv;
+                        }
+                        (_, x) => {
+                            a.as_table_mut().unwrap().insert(k, x);
+                        }
+                    }
+                }
+            }
+            merge(&mut v, add);
+            sc.control = v.try_into().map_err(|e: toml::de::Error| e.to_string())?;
+        }
+        Ok((sc, &p.source))
     }
 }
 
