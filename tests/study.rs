@@ -55,7 +55,8 @@ use ibvs::study::simulated::{SimOcclusion, SimRunner};
 /// corners and cannot start; the moment-based method keeps servoing.
 #[test]
 fn occlusion_stops_points_and_not_moments() {
-    let bench = SimOcclusion::new("occlusion", BackendKind::Cpu, Some(12), Some(6.0)).unwrap();
+    // Full runs (about 70 iterations each): Table 5-4 is about how they end.
+    let bench = SimOcclusion::new("occlusion", BackendKind::Cpu, None, Some(2.5)).unwrap();
     let r = compare(&bench, &[Method::Thesis, Method::Points], "test").unwrap();
     let taught = r.desired.corners.as_ref().unwrap().len();
     assert_eq!(
@@ -65,8 +66,8 @@ fn occlusion_stops_points_and_not_moments() {
     );
     assert_eq!(r.regular.corners.as_ref().unwrap().len(), 4);
     assert!(r.regular_corner_errors.is_ok());
-    let found = r.occluded.corners.as_ref().unwrap().len();
-    assert_ne!(found, taught, "the occluder must change the corner count");
+    // The card cuts one corner off: a pentagon.
+    assert_eq!(r.occluded.corners.as_ref().unwrap().len(), 5);
     let e2 = r.occluded_corner_errors.as_ref().unwrap_err();
     assert!(e2.contains("do not match"), "{e2}");
     let run = |m: Method, occluded: bool| {
@@ -79,16 +80,12 @@ fn occlusion_stops_points_and_not_moments() {
     let points = run(Method::Points, true);
     assert_eq!(points.category, "corner count mismatch", "{points:?}");
     assert_eq!(points.iterations, 0);
-    let moments = run(Method::Thesis, true);
-    assert!(
-        moments.converged || moments.category == "iteration cap",
-        "moments stopped early: {moments:?}"
-    );
-    assert!(moments.converged || moments.iterations == 12);
-    // Without the occluder the point-based law starts (whatever happens later: the target
-    // crossing the image border can change the corner count too).
+    for occluded in [false, true] {
+        let moments = run(Method::Thesis, occluded);
+        assert!(moments.converged, "occluded {occluded}: {moments:?}");
+    }
     let points_regular = run(Method::Points, false);
-    assert!(points_regular.iterations > 0, "{points_regular:?}");
+    assert!(points_regular.converged, "{points_regular:?}");
 }
 
 /// The same seed gives the same study, byte for byte.
@@ -104,7 +101,7 @@ fn a_study_is_deterministic_for_a_seed() {
         accurate_rotation_deg: 1.0,
     };
     let shapes = config.shapes.clone();
-    let runner = SimRunner::new(&shapes, BackendKind::Cpu, Some(10), Some(6.0)).unwrap();
+    let runner = SimRunner::new(&shapes, BackendKind::Cpu, Some(10), Some(2.5)).unwrap();
     let a = run_study(&config, &runner, "test", &|| {}).unwrap();
     let b = run_study(&config, &runner, "test", &|| {}).unwrap();
     let (ja, jb) = (

@@ -258,8 +258,11 @@ pub fn pose_error(cam: &Isometry3<f64>, taught: &Isometry3<f64>) -> PoseError {
 }
 
 /// Below this smallest singular value of the robot Jacobian the loop stops: the arm cannot
-/// follow a general camera twist any more.
-const SINGULAR: f64 = 1e-3;
+/// follow a general camera twist any more. The resolved-rate control is damped wherever the
+/// smallest singular value is below 0.05 (`robot::RateOptions::singular_region`), so a path
+/// that passes near the wrist singularity (joint 5 near 0) is carried through it; stopping
+/// already at 1e-3 ended runs the damping would have finished (docs/study.md).
+const SINGULAR: f64 = 1e-6;
 
 fn robot_err(file: &str, e: robot::RobotError) -> SimError {
     SimError::Robot {

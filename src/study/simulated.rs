@@ -359,26 +359,6 @@ impl SimRunner {
             frame: PoseFrame::Target,
         };
         sc.sim.seed = seed;
-        if let Ok(extra) = std::env::var("IBVS_TUNE") {
-            let mut v = toml::Value::try_from(sc.control).map_err(|e| e.to_string())?;
-            let add: toml::Table = toml::from_str(&extra).map_err(|e| e.to_string())?;
-            fn merge(a: &mut toml::Value, b: toml::Table) {
-                for (k, x) in b {
-                    match (a.get_mut(&k), x) {
-                        (Some(toml::Value::Table(t)), toml::Value::Table(y)) => {
-                            let mut tv = toml::Value::Table(t.clone());
-                            merge(&mut tv, y);
-                            *a.get_mut(&k).unwrap() = tv;
-                        }
-                        (_, x) => {
-                            a.as_table_mut().unwrap().insert(k, x);
-                        }
-                    }
-                }
-            }
-            merge(&mut v, add);
-            sc.control = v.try_into().map_err(|e: toml::de::Error| e.to_string())?;
-        }
         Ok((sc, &p.source))
     }
 }
