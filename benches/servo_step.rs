@@ -39,10 +39,12 @@ fn benches(c: &mut Criterion) {
     let taught = View {
         moments: RawMoments::of_mask(&mask(319.5, 239.5, 0.77)),
         mask: None,
+        points: None,
     };
     let current = View {
         moments: RawMoments::of_mask(&mask(250.0, 200.0, 0.3)),
         mask: None,
+        points: None,
     };
     for method in [Method::Thesis, Method::Tahri] {
         let cfg = ControlConfig {

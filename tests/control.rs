@@ -208,6 +208,7 @@ fn servo_loop(
     let taught = law.teach(&Observation {
         moments: &m,
         mask: Some(&mask),
+        points: None,
         camera: camera(),
         depth: goal.depth_estimate(),
     });
@@ -225,6 +226,7 @@ fn servo_loop(
         let obs = Observation {
             moments: &m,
             mask: Some(&mask),
+            points: None,
             camera: camera(),
             depth: pose.depth_estimate(),
         };
@@ -574,6 +576,7 @@ fn obs<'a>(m: &'a RawMoments, depth: f64) -> Observation<'a> {
     Observation {
         moments: m,
         mask: None,
+        points: None,
         camera: camera(),
         depth,
     }
@@ -688,6 +691,7 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
     law.teach(&Observation {
         moments: &m,
         mask: Some(&mask),
+        points: None,
         camera: camera(),
         depth: 0.5,
     })
@@ -706,6 +710,7 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
         .step(&Observation {
             moments: &m5,
             mask: Some(&mask5),
+            points: None,
             camera: camera(),
             depth: 0.5,
         })
@@ -727,6 +732,7 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
         .teach(&Observation {
             moments: &m,
             mask: None,
+            points: None,
             camera: camera(),
             depth: 0.5,
         })
@@ -736,6 +742,7 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
             .step(&Observation {
                 moments: &m5,
                 mask: None,
+                points: None,
                 camera: camera(),
                 depth: 0.5
             })

@@ -122,11 +122,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     ibvs::study::montecarlo::write_replays(&report, &runner, &out)?;
     let dest = out.commit()?;
     for s in report.summary.iter().filter(|s| s.shape == "all") {
+        let applicable = s.trials - s.not_applicable;
+        let na = if s.not_applicable > 0 {
+            format!(", {} not applicable", s.not_applicable)
+        } else {
+            String::new()
+        };
         println!(
-            "{:>6}: {}/{} converged ({:.1} %)",
+            "{:>12}: {}/{applicable} converged ({:.1} %){na}",
             s.method.name(),
             s.converged,
-            s.trials,
             100.0 * s.success_rate
         );
     }

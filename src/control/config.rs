@@ -402,3 +402,53 @@ impl ControlConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adaptive_gain_is_visps_formula() {
+        // vpAdaptiveGain(4, 0.4, 30): lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf.
+        let g = AdaptiveGain {
+            at_zero: 4.0,
+            at_infinity: 0.4,
+            slope_at_zero: 30.0,
+        };
+        assert!((g.value(0.0) - 4.0).abs() < 1e-12);
+        assert!((g.value(1e6) - 0.4).abs() < 1e-12);
+        let want = 3.6 * (-30.0 * 0.01 / 3.6f64).exp() + 0.4;
+        assert!((g.value(0.01) - want).abs() < 1e-12);
+        // lambda'(0) = -l0' (central difference about a tiny x > 0).
+        let h = 1e-7;
+        let slope = (g.value(2.0 * h) - g.value(0.0)) / (2.0 * h);
+        assert!((slope + 30.0).abs() < 1e-4, "{slope}");
+        // l0 = linf is the constant gain.
+        let c = AdaptiveGain {
+            at_zero: 0.8,
+            at_infinity: 0.8,
+            slope_at_zero: 5.0,
+        };
+        assert_eq!(c.value(3.0), 0.8);
+    }
+
+    #[test]
+    fn bad_adaptive_gains_name_the_key() {
+        let cfg = ControlConfig {
+            tahri_adaptive: Some(AdaptiveGain {
+                at_zero: 1.0,
+                at_infinity: -1.0,
+                slope_at_zero: 1.0,
+            }),
+            ..ControlConfig::default()
+        };
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("tahri_adaptive.at_infinity"), "{e}");
+        let t = ControlConfig::from_toml_str(
+            "tahri_jacobian = \"mean\"\npoints_adaptive = { at_zero = 3.0, at_infinity = 1.0, slope_at_zero = 0.1 }",
+        )
+        .unwrap();
+        assert_eq!(t.tahri_jacobian, JacobianAt::Mean);
+        assert_eq!(t.points_adaptive.unwrap().at_zero, 3.0);
+    }
+}
