@@ -192,9 +192,11 @@ fn task1_report_plots_frames_and_animation() {
 
 #[test]
 fn point_law_frames_show_detected_and_taught_corners() {
-    let r = run("task1", |sc| {
+    // The occlusion scenario's start sees the whole rectangle (task 1's does not: the point law
+    // stops there at once, its corners hidden by the image border); without its card.
+    let r = run("occlusion", |sc| {
+        sc.occluder = None;
         sc.control.method = ibvs::control::Method::Points;
-        sc.control.corner_tolerance_px = 6.0;
         sc.sim.max_iterations = 12;
     });
     assert_eq!(
