@@ -14,6 +14,9 @@ pub enum BackendError {
     #[cfg(feature = "gpu")]
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A front-end parameter is out of range ([`Params::check`]).
+    #[error(transparent)]
+    Params(#[from] crate::vision::VisionError),
     /// The GPU backend was asked for but this build has no GPU support.
     #[error("this build of ibvs has no GPU backend (it was built without the `gpu` feature)")]
     NoGpuSupport,
@@ -50,6 +53,7 @@ pub struct Opened {
 /// one and otherwise falls back to the fast CPU path with a one-line notice (a software adapter
 /// such as lavapipe only when `WGPU_ADAPTER_NAME` names it).
 pub fn open(kind: BackendKind, params: Params) -> Result<Opened, BackendError> {
+    params.check()?;
     match kind {
         #[cfg(not(feature = "gpu"))]
         BackendKind::Auto => Ok(Opened {

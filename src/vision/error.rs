@@ -24,6 +24,33 @@ pub enum VisionError {
         /// The largest side accepted.
         max: u32,
     },
+    /// The frame and the copies the front end makes of it would take more memory than the
+    /// budget allows ([`crate::vision::MemoryBudget`]).
+    #[error(
+        "a {width}x{height} frame needs {needed} bytes here ({copies} buffers of its size), above the memory budget of {budget} bytes (set IBVS_MEMORY_BUDGET to change it)"
+    )]
+    OverBudget {
+        /// Frame width in pixels.
+        width: u32,
+        /// Frame height in pixels.
+        height: u32,
+        /// Frame-sized buffers alive at once.
+        copies: u64,
+        /// Bytes they need (saturated at `u64::MAX`).
+        needed: u64,
+        /// The budget in bytes.
+        budget: u64,
+    },
+    /// A front-end parameter is outside its stated range ([`crate::vision::MAX_RADIUS`]).
+    #[error("the {name} {value} is above the limit of {max} pixels")]
+    BadParameter {
+        /// Which parameter (`closing radius r`, `speckle radius rs`).
+        name: &'static str,
+        /// Its value.
+        value: u32,
+        /// The largest value accepted.
+        max: u32,
+    },
     /// Every pixel is 0, so the mean brightness of eq. 2.7 is 0 and the gain is undefined.
     #[error("the image is all black (mean 0): the brightness gain of eq. 2.7 is undefined")]
     AllBlack,
@@ -139,6 +166,21 @@ pub enum LoadError {
         /// What the decoder said.
         reason: String,
     },
+    /// The file is larger than the memory budget allows; it is not read.
+    #[error(
+        "{path}: the file has {size} bytes, above the limit of {max} bytes (the memory budget; set IBVS_MEMORY_BUDGET to change it)"
+    )]
+    FileTooLarge {
+        /// The file.
+        path: String,
+        /// Its size in bytes (at least; a stream is read only up to the limit).
+        size: u64,
+        /// The largest file read.
+        max: u64,
+    },
+    /// The memory budget itself is malformed.
+    #[error(transparent)]
+    Budget(#[from] super::BudgetError),
     /// The image decodes but cannot be processed (no pixels, too large).
     #[error("{path}: {problem}")]
     Frame {

@@ -1,22 +1,37 @@
 //! Reading frames from image files: every format the `image` crate decodes here (PNG, PNM, BMP,
 //! JPEG, TIFF), colour converted to luma (docs/reference.md 2.1), with errors that name the file.
 
-use super::{LoadError, check_frame_size};
-use image::{GrayImage, ImageError, ImageReader};
-use std::io::ErrorKind;
+use super::{FRONT_END_COPIES, LoadError, MemoryBudget, check_size};
+use image::{DynamicImage, GrayImage, ImageDecoder, ImageError, ImageFormat, ImageReader};
+use std::io::{BufRead, BufReader, Cursor, ErrorKind, Read, Seek, SeekFrom};
 use std::path::Path;
 
-/// Reads an image file as an 8-bit gray frame that the front end can process.
+/// Bytes read to recognise the format before anything else is read.
+const HEAD: usize = 16;
+
+/// Reads an image file as an 8-bit gray frame that the front end can process, within the
+/// memory budget [`MemoryBudget::from_env`] gives (1 GiB unless `IBVS_MEMORY_BUDGET` says
+/// otherwise).
 ///
-/// The format is guessed from the content (not the extension); colour is converted to luma.
-/// A missing, unreadable, unsupported, truncated, empty or oversized image is an error naming
-/// the file.
+/// The format is recognised from the first bytes (not the extension) before the rest is read;
+/// a file larger than the budget is refused unread, and a frame whose decoding or whose copies
+/// through the front end ([`FRONT_END_COPIES`]) would exceed the budget is refused from its
+/// header, before its pixels are decoded. Colour is converted to luma. A missing, unreadable,
+/// unsupported, truncated, empty or oversized image is an error naming the file.
 ///
 /// ```
 /// let err = ibvs::vision::load_gray("no/such/frame.png").unwrap_err();
 /// assert_eq!(err.to_string(), "no/such/frame.png: no such file");
 /// ```
 pub fn load_gray(path: impl AsRef<Path>) -> Result<GrayImage, LoadError> {
+    load_gray_within(path, MemoryBudget::from_env()?)
+}
+
+/// [`load_gray`] with an explicit memory budget.
+pub fn load_gray_within(
+    path: impl AsRef<Path>,
+    budget: MemoryBudget,
+) -> Result<GrayImage, LoadError> {
     let path = path.as_ref();
     let name = path.display().to_string();
     let unreadable = |e: std::io::Error| match e.kind() {
@@ -26,25 +41,107 @@ pub fn load_gray(path: impl AsRef<Path>) -> Result<GrayImage, LoadError> {
             reason: e.to_string(),
         },
     };
-    // Read the bytes first, so that a directory or a permission problem is reported as such
-    // rather than as a decoding failure.
-    let bytes = std::fs::read(path).map_err(unreadable)?;
-    let reader = ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(unreadable)?;
-    if reader.format().is_none() {
-        return Err(LoadError::Unsupported {
+    let max = budget.max_file_bytes();
+    let mut file = std::fs::File::open(path).map_err(unreadable)?;
+    let meta = file.metadata().map_err(unreadable)?;
+    if meta.is_file() && meta.len() > max {
+        return Err(LoadError::FileTooLarge {
             path: name,
-            reason: "the content is not PNG, PNM, BMP, JPEG or TIFF".into(),
+            size: meta.len(),
+            max,
         });
     }
-    let img = reader.decode().map_err(|e| decode_error(&name, e))?;
-    let gray = img.to_luma8();
-    check_frame_size(&gray).map_err(|problem| LoadError::Frame {
-        path: name,
+    let mut head = Vec::with_capacity(HEAD);
+    (&mut file)
+        .take(HEAD as u64)
+        .read_to_end(&mut head)
+        .map_err(unreadable)?;
+    let format = recognise(&head, &name)?;
+    if meta.is_file() {
+        // A regular file is decoded as it is read: its bytes are never all held at once.
+        file.seek(SeekFrom::Start(0)).map_err(unreadable)?;
+        decode(BufReader::new(file), format, &name, budget)
+    } else {
+        // A pipe or a device: read up to the limit, then decode from memory.
+        let mut bytes = head;
+        file.take(max + 1 - bytes.len() as u64)
+            .read_to_end(&mut bytes)
+            .map_err(unreadable)?;
+        if bytes.len() as u64 > max {
+            return Err(LoadError::FileTooLarge {
+                path: name,
+                size: bytes.len() as u64,
+                max,
+            });
+        }
+        decode(Cursor::new(bytes), format, &name, budget)
+    }
+}
+
+/// Decodes an image held in memory (any format [`load_gray`] reads) as an 8-bit gray frame,
+/// within `budget`; `name` names it in errors.
+///
+/// ```
+/// use ibvs::vision::{MemoryBudget, decode_gray};
+/// let frame = decode_gray(b"P5\n2 1\n255\n\x10\x20", "mem", MemoryBudget::default()).unwrap();
+/// assert_eq!(frame.into_raw(), vec![0x10, 0x20]);
+/// let err = decode_gray(b"P5\n30000 30000\n255\n", "mem", MemoryBudget::new(1 << 20)).unwrap_err();
+/// assert!(err.to_string().starts_with("mem: a 30000x30000 frame needs"), "{err}");
+/// ```
+pub fn decode_gray(bytes: &[u8], name: &str, budget: MemoryBudget) -> Result<GrayImage, LoadError> {
+    if bytes.len() as u64 > budget.max_file_bytes() {
+        return Err(LoadError::FileTooLarge {
+            path: name.to_string(),
+            size: bytes.len() as u64,
+            max: budget.max_file_bytes(),
+        });
+    }
+    let format = recognise(&bytes[..bytes.len().min(HEAD)], name)?;
+    decode(Cursor::new(bytes), format, name, budget)
+}
+
+/// The format the first bytes announce.
+fn recognise(head: &[u8], name: &str) -> Result<ImageFormat, LoadError> {
+    let unsupported = || LoadError::Unsupported {
+        path: name.to_string(),
+        reason: "the content is not PNG, PNM, BMP, JPEG or TIFF".into(),
+    };
+    match image::guess_format(head) {
+        Ok(
+            f @ (ImageFormat::Png
+            | ImageFormat::Pnm
+            | ImageFormat::Bmp
+            | ImageFormat::Jpeg
+            | ImageFormat::Tiff),
+        ) => Ok(f),
+        _ => Err(unsupported()),
+    }
+}
+
+/// Reads the header, checks the frame against the budget, then decodes the pixels.
+fn decode(
+    input: impl BufRead + Seek,
+    format: ImageFormat,
+    name: &str,
+    budget: MemoryBudget,
+) -> Result<GrayImage, LoadError> {
+    let frame_error = |problem| LoadError::Frame {
+        path: name.to_string(),
         problem,
-    })?;
-    Ok(gray)
+    };
+    let mut reader = ImageReader::with_format(input, format);
+    reader.limits(budget.decoder_limits());
+    let decoder = reader.into_decoder().map_err(|e| decode_error(name, e))?;
+    let (width, height) = decoder.dimensions();
+    check_size(width, height).map_err(frame_error)?;
+    // The decoded pixels and the gray frame made from them, or the frame and its copies
+    // through the front end, whichever is more.
+    let decoded = u64::from(decoder.color_type().bytes_per_pixel());
+    budget
+        .check_frame(width, height, (decoded + 1).max(FRONT_END_COPIES))
+        .map_err(frame_error)?;
+    let img = DynamicImage::from_decoder(decoder).map_err(|e| decode_error(name, e))?;
+    Ok(img.into_luma8())
 }
 
 /// Reads an object mask: any nonzero pixel is object (returned as 255), zero is background.

@@ -28,6 +28,34 @@ impl Default for Params {
     }
 }
 
+/// The largest closing and speckle radius accepted, in pixels: a disk wider than any frame the
+/// front end takes ([`MAX_SIDE`] is 32768) only flattens the image to one gray level.
+pub const MAX_RADIUS: u32 = 1024;
+
+impl Params {
+    /// Checks the radii against [`MAX_RADIUS`].
+    ///
+    /// ```
+    /// let p = ibvs::vision::Params { radius: 1_000_000_000, ..Default::default() };
+    /// assert!(p.check().unwrap_err().to_string().contains("closing radius r 1000000000"));
+    /// ```
+    pub fn check(&self) -> Result<(), VisionError> {
+        for (name, value) in [
+            ("closing radius r", self.radius),
+            ("speckle radius rs", self.speckle_radius),
+        ] {
+            if value > MAX_RADIUS {
+                return Err(VisionError::BadParameter {
+                    name,
+                    value,
+                    max: MAX_RADIUS,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Every intermediate image of the front end, for inspection and bit-exact comparison.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stages {
