@@ -71,9 +71,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let h: u32 = h
         .parse()
         .map_err(|_| format!("height {h:?} in {s:?} is not a number"))?;
-    if w == 0 || h == 0 {
-        return Err(format!("size {s:?} has no pixels"));
-    }
+    vision::check_size(w, h).map_err(|e| format!("size {s:?}: {e}"))?;
     Ok((w, h))
 }
 
@@ -207,6 +205,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         args.sizes.clone()
     };
+    // Every size is checked against the memory budget before any frame is made: the frames of
+    // a measurement are held at once, besides the front end's own copies (two front ends with
+    // the GPU, which is measured beside the CPU).
+    let budget = vision::MemoryBudget::from_env()?;
+    let held = u64::try_from(args.frames)
+        .ok()
+        .and_then(|f| f.checked_add(2 * vision::FRONT_END_COPIES))
+        .unwrap_or(u64::MAX);
+    for &(w, h) in &sizes {
+        budget
+            .check_frame(w, h, held)
+            .with_context(|| format!("--size {w}x{h} with --frames {}", args.frames))?;
+    }
     let params = Params::default();
     // The GPU is opened once; `auto` falls back like `backend::open`.
     let gpu = match args.backend {
