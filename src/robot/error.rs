@@ -11,6 +11,17 @@ pub enum UrdfProblem {
     /// The XML is malformed or does not follow the URDF schema.
     #[error("not a valid URDF document: {0}")]
     Parse(String),
+    /// The document is larger than a stated limit ([`crate::robot::MAX_URDF_BYTES`],
+    /// [`crate::robot::MAX_URDF_DEPTH`], [`crate::robot::MAX_URDF_JOINTS`]); nothing is parsed.
+    #[error("{what} {count} is above the limit of {max}")]
+    TooLarge {
+        /// What was counted (`file size in bytes`, `XML nesting depth`, `number of joints`).
+        what: &'static str,
+        /// The count (where counting stopped at the limit, one more than it).
+        count: u64,
+        /// The limit.
+        max: u64,
+    },
     /// The document has no `<link>` at all.
     #[error("the robot has no links")]
     NoLinks,

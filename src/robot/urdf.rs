@@ -5,12 +5,72 @@
 //! origins of the movable ones.
 
 use std::collections::HashMap;
+use std::io::Read;
 use std::path::Path;
 
 use nalgebra::{Isometry3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::chain::{Chain, ChainJoint, ChainLink, JointKind, JointLimits};
 use super::error::{RobotError, UrdfProblem};
+
+/// The largest URDF file read, in bytes (64 MiB; a 100,000-joint chain takes about 17 MB).
+pub const MAX_URDF_BYTES: u64 = 64 << 20;
+/// The deepest XML nesting accepted (a URDF needs about 6: robot, link, visual, geometry, mesh).
+/// The XML parser under `urdf-rs` recurses once per level, so depth is checked first.
+pub const MAX_URDF_DEPTH: u64 = 100;
+/// The most `<joint>` elements accepted, and `<link>` elements (one more).
+pub const MAX_URDF_JOINTS: u64 = 100_000;
+
+/// Links named in full in an error that lists them; the rest are counted.
+const LISTED_LINKS: usize = 20;
+
+/// Checks a URDF document's depth and joint and link counts with a streaming XML reader, before
+/// the document is handed to the recursive parser.
+fn check_size(xml: &str) -> Result<(), UrdfProblem> {
+    use quick_xml::events::Event;
+    let too_large = |what, count: u64, max| UrdfProblem::TooLarge { what, count, max };
+    if xml.len() as u64 > MAX_URDF_BYTES {
+        return Err(too_large(
+            "file size in bytes",
+            xml.len() as u64,
+            MAX_URDF_BYTES,
+        ));
+    }
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let (mut depth, mut joints, mut links) = (0u64, 0u64, 0u64);
+    loop {
+        let event = reader
+            .read_event()
+            .map_err(|e| UrdfProblem::Parse(format!("{e} at byte {}", reader.error_position())))?;
+        let (start, name) = match &event {
+            Event::Start(e) => (true, e.local_name()),
+            Event::Empty(e) => (false, e.local_name()),
+            Event::End(_) => {
+                depth = depth.saturating_sub(1);
+                continue;
+            }
+            Event::Eof => return Ok(()),
+            _ => continue,
+        };
+        if depth + 1 > MAX_URDF_DEPTH {
+            return Err(too_large("XML nesting depth", depth + 1, MAX_URDF_DEPTH));
+        }
+        match name.as_ref() {
+            b"joint" => joints += 1,
+            b"link" => links += 1,
+            _ => {}
+        }
+        if joints > MAX_URDF_JOINTS {
+            return Err(too_large("number of joints", joints, MAX_URDF_JOINTS));
+        }
+        if links > MAX_URDF_JOINTS + 1 {
+            return Err(too_large("number of links", links, MAX_URDF_JOINTS + 1));
+        }
+        if start {
+            depth += 1;
+        }
+    }
+}
 
 /// Type of a URDF joint as reported by [`UrdfTree::path_joints`] (fixed joints included).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,9 +129,29 @@ impl UrdfTree {
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, RobotError> {
         let path = path.as_ref();
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| RobotError::Urdf {
+        let fail = |problem| RobotError::Urdf {
             origin: origin.clone(),
-            problem: UrdfProblem::Read(e.to_string()),
+            problem,
+        };
+        let read = |e: std::io::Error| fail(UrdfProblem::Read(e.to_string()));
+        let file = std::fs::File::open(path).map_err(read)?;
+        // Read at most one byte more than the limit: a huge file or an endless stream stops there.
+        let mut bytes = Vec::new();
+        file.take(MAX_URDF_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(read)?;
+        if bytes.len() as u64 > MAX_URDF_BYTES {
+            return Err(fail(UrdfProblem::TooLarge {
+                what: "file size in bytes",
+                count: bytes.len() as u64,
+                max: MAX_URDF_BYTES,
+            }));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            fail(UrdfProblem::Read(format!(
+                "the file is not UTF-8 text (byte {})",
+                e.utf8_error().valid_up_to()
+            )))
         })?;
         Self::from_str_named(&text, &origin)
     }
@@ -82,11 +162,15 @@ impl UrdfTree {
     }
 
     /// Parses and checks a URDF document; `origin` names it in errors (a file path).
+    ///
+    /// The document is first checked against [`MAX_URDF_BYTES`], [`MAX_URDF_DEPTH`] and
+    /// [`MAX_URDF_JOINTS`]; loading takes time linear in its size.
     pub fn from_str_named(xml: &str, origin: &str) -> Result<Self, RobotError> {
         let fail = |problem| RobotError::Urdf {
             origin: origin.to_string(),
             problem,
         };
+        check_size(xml).map_err(fail)?;
         let robot =
             urdf_rs::read_from_string(xml).map_err(|e| fail(UrdfProblem::Parse(e.to_string())))?;
         if robot.links.is_empty() {
@@ -137,19 +221,35 @@ impl UrdfTree {
             parent_joint.insert(joint.child.link.clone(), index);
         }
         // With at most one parent per link, a loop shows up as a parent walk that never ends.
+        // Each walk stops at the first link already known to reach a root, so every link is
+        // visited a bounded number of times: linear in the number of links.
+        let mut reaches_root: HashMap<&str, bool> = HashMap::with_capacity(robot.links.len());
+        let mut walk: Vec<&str> = Vec::new();
         for link in &robot.links {
             let mut current = link.name.as_str();
-            let mut steps = 0;
-            while let Some(&j) = parent_joint.get(current) {
-                current = robot.joints[j].parent.link.as_str();
-                steps += 1;
-                if steps > robot.joints.len() {
-                    return Err(fail(UrdfProblem::ClosedLoop {
-                        link: link.name.clone(),
-                        detail: "following the parent joints from it never reaches a root link"
-                            .to_string(),
-                    }));
+            walk.clear();
+            let ok = loop {
+                if let Some(&known) = reaches_root.get(current) {
+                    break known;
                 }
+                if walk.len() > robot.joints.len() {
+                    break false;
+                }
+                walk.push(current);
+                match parent_joint.get(current) {
+                    Some(&j) => current = robot.joints[j].parent.link.as_str(),
+                    None => break true,
+                }
+            };
+            for &l in &walk {
+                reaches_root.insert(l, ok);
+            }
+            if !ok {
+                return Err(fail(UrdfProblem::ClosedLoop {
+                    link: link.name.clone(),
+                    detail: "following the parent joints from it never reaches a root link"
+                        .to_string(),
+                }));
             }
         }
         let roots: Vec<&str> = robot
@@ -214,7 +314,16 @@ impl UrdfTree {
         if self.robot.links.iter().any(|l| l.name == link) {
             return Ok(());
         }
-        let known: Vec<&str> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
+        let links = &self.robot.links;
+        let mut known: Vec<&str> = links
+            .iter()
+            .take(LISTED_LINKS)
+            .map(|l| l.name.as_str())
+            .collect();
+        let more = format!("and {} more", links.len().saturating_sub(LISTED_LINKS));
+        if links.len() > LISTED_LINKS {
+            known.push(&more);
+        }
         Err(self.fail(UrdfProblem::MissingLink {
             link: link.to_string(),
             known: known.join(", "),
@@ -630,6 +739,86 @@ mod tests {
             err.to_string()
                 .starts_with("/nonexistent/robot.urdf: cannot read"),
             "{err}"
+        );
+    }
+
+    /// A serial chain of `n` revolute joints `j0..` between links `l0..ln`.
+    fn long_chain(n: usize) -> String {
+        let mut xml = String::from(r#"<robot name="c"><link name="l0"/>"#);
+        for i in 0..n {
+            xml += &format!(
+                r#"<link name="l{}"/><joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/></joint>"#,
+                i + 1,
+                i + 1
+            );
+        }
+        xml + "</robot>"
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_before_the_recursive_parser_sees_it() {
+        // 30,000 nested elements overflowed the stack of the XML parser under urdf-rs.
+        let n = 30_000;
+        let xml = format!(
+            r#"<robot name="x"><link name="a"/>{}{}</robot>"#,
+            "<g>".repeat(n),
+            "</g>".repeat(n)
+        );
+        let p = problem(&xml, "a", "a");
+        assert_eq!(
+            p,
+            UrdfProblem::TooLarge {
+                what: "XML nesting depth",
+                count: MAX_URDF_DEPTH + 1,
+                max: MAX_URDF_DEPTH
+            }
+        );
+        assert!(p.to_string().contains("above the limit of 100"), "{p}");
+    }
+
+    #[test]
+    fn joint_count_is_limited() {
+        let xml = "<joint/>".repeat(MAX_URDF_JOINTS as usize + 1);
+        let xml = format!("<robot name=\"x\"><link name=\"a\"/>{xml}</robot>");
+        assert_eq!(
+            problem(&xml, "a", "a"),
+            UrdfProblem::TooLarge {
+                what: "number of joints",
+                count: MAX_URDF_JOINTS + 1,
+                max: MAX_URDF_JOINTS
+            }
+        );
+    }
+
+    #[test]
+    fn a_long_chain_loads_in_linear_time() {
+        // The loop check walked from every link to the root: quadratic, 10 s for 20,000 joints
+        // in a release build. Linear, it takes a fraction of a second.
+        let xml = long_chain(20_000);
+        let start = std::time::Instant::now();
+        let tree = UrdfTree::from_urdf_str(&xml).unwrap();
+        let chain = tree.chain("l0", "l20000").unwrap();
+        let secs = start.elapsed().as_secs_f64();
+        assert_eq!(chain.dof(), 20_000);
+        assert!(secs < 4.0, "20,000 joints took {secs:.1} s");
+        // An unknown link lists a few links, not all 20,001.
+        let err = tree.chain("l0", "nowhere").unwrap_err().to_string();
+        assert!(err.contains("and 19981 more") && err.len() < 400, "{err}");
+    }
+
+    #[test]
+    fn oversized_files_are_refused_unread_and_name_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.urdf");
+        let f = std::fs::File::create(&path).unwrap();
+        f.set_len(MAX_URDF_BYTES + 10).unwrap();
+        let err = UrdfTree::from_file(&path).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.starts_with(&path.display().to_string())
+                && text.contains("file size in bytes")
+                && text.contains("above the limit"),
+            "{text}"
         );
     }
 }
