@@ -1,7 +1,7 @@
 //! `ibvs features`: prints the moments and features of an image.
 
 use super::preprocess::{FrontEndArgs, print_notice};
-use anyhow::Context;
+use anyhow::{Context, bail};
 use ibvs::features::{
     NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference, ThesisFeatures,
 };
@@ -159,6 +159,18 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
     let mut features = Map::new();
     let (u0, v0) = m.principal;
     let thesis = ThesisFeatures::from_raw(&m.moments, u0, v0).with_context(|| name.clone())?;
+    check_finite(
+        "--principal",
+        "thesis features",
+        &[
+            thesis.xg,
+            thesis.yg,
+            thesis.area,
+            thesis.alpha,
+            thesis.sx,
+            thesis.sy,
+        ],
+    )?;
     features.insert("thesis".into(), thesis_json(&thesis));
     let camera = camera(args)?;
     let mut interaction = Map::new();
@@ -166,22 +178,57 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
         let set = args.set;
         let normalized = NormalizedMoments::from_pixels(&m.central, u0, v0, focal)
             .with_context(|| name.clone())?;
+        // Every normalized moment divides by a power of F: an extreme focal length makes them
+        // 0 or infinite, and that is the focal length's fault, not a later option's.
+        let scaled =
+            normalized
+                .mu
+                .iter()
+                .flatten()
+                .chain([&normalized.m00, &normalized.xg, &normalized.yg]);
+        if normalized.m00 <= 0.0 || scaled.into_iter().any(|v| !v.is_finite()) {
+            bail!(
+                "--focal {}: the normalized moments (pixel moments over powers of F) are 0 or not finite (area {:e} = {} pixels / F^2): the focal length is out of range for this image",
+                short(focal),
+                normalized.m00,
+                m.moments.area()
+            );
+        }
         if set.tahri() {
-            let area = args.ref_area.unwrap_or(normalized.m00);
             let reference =
-                TahriReference::new(area, args.ref_depth).context("--ref-area/--ref-depth")?;
+                match args.ref_area {
+                    Some(area) => TahriReference::new(area, args.ref_depth)
+                        .context("--ref-area/--ref-depth")?,
+                    None => TahriReference::new(normalized.m00, args.ref_depth)
+                        .context("--ref-depth")?,
+                };
             let f = TahriFeatures::from_moments(&normalized, &reference)
                 .with_context(|| format!("{name}: Tahri-Chaumette features"))?;
+            check_finite(
+                "--focal/--ref-area/--ref-depth",
+                "Tahri-Chaumette features",
+                &[f.xn, f.yn, f.an, f.alpha, f.r1, f.r2],
+            )?;
             features.insert("tahri".into(), tahri_json(&f, &reference));
             if let Some(plane) = plane {
                 let l = TahriFeatures::interaction(&normalized, &reference, &plane)
                     .with_context(|| format!("{name}: Tahri-Chaumette interaction"))?;
+                check_finite(
+                    "--focal/--depth/--plane",
+                    "Tahri-Chaumette interaction matrix",
+                    l.as_slice(),
+                )?;
                 interaction.insert("tahri".into(), matrix_json(&l));
             }
         }
         if let (true, Some(plane)) = (set.thesis(), plane) {
             let l = ThesisFeatures::interaction_from_raw(&m.moments, u0, v0, focal, &plane)
                 .with_context(|| format!("{name}: thesis interaction"))?;
+            check_finite(
+                "--focal/--depth/--plane",
+                "thesis interaction matrix",
+                l.as_slice(),
+            )?;
             interaction.insert("thesis".into(), matrix_json(&l));
         }
         if let Some(plane) = plane {
@@ -194,6 +241,23 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
         out.insert("interaction".into(), Value::Object(interaction));
     }
     Ok(out)
+}
+
+/// A number as a user would type it: exponent notation when it is huge or tiny.
+fn short(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-6..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
+/// Refuses a result with a non-finite number (JSON would print it as `null`), blaming `cause`.
+fn check_finite(cause: &str, what: &str, values: &[f64]) -> anyhow::Result<()> {
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        bail!("{cause}: the {what} are not finite ({v}): the values given are out of range");
+    }
+    Ok(())
 }
 
 /// The focal length and, when a depth or plane is given, the object plane; prints once on
@@ -213,7 +277,10 @@ fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
         return Ok(None);
     };
     if !(focal.is_finite() && focal > 0.0) {
-        anyhow::bail!("--focal {focal}: the focal length must be a finite number of pixels > 0");
+        bail!(
+            "--focal {}: the focal length must be a finite number of pixels > 0",
+            short(focal)
+        );
     }
     if plane.is_none() {
         eprintln!(

@@ -141,6 +141,18 @@ fn joints_to_si(chain: &Chain, q: &mut [f64], degrees: bool) {
     }
 }
 
+/// Refuses a result with a non-finite number: JSON would print it as `null`.
+fn check_finite<'a>(
+    cause: &str,
+    what: &str,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> anyhow::Result<()> {
+    if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
+        bail!("{cause}: the {what} is not finite ({v}): the values are too large to compute with");
+    }
+    Ok(())
+}
+
 #[derive(Serialize)]
 struct FkOutput {
     position: [f64; 3],
@@ -157,6 +169,8 @@ fn fk(args: FkArgs) -> anyhow::Result<String> {
     let (pose, jac) = (kin.pose, kin.jacobian);
     let r = pose.rotation.to_rotation_matrix();
     let t = pose.translation.vector;
+    check_finite("--joints", "tip pose", t.iter().chain(r.matrix().iter()))?;
+    check_finite("--joints", "Jacobian", jac.iter())?;
     let out = FkOutput {
         position: [t.x, t.y, t.z],
         rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
@@ -193,6 +207,14 @@ fn inverse(args: IkArgs) -> anyhow::Result<String> {
     chain.check_joints(&seed)?;
     joints_to_si(&chain, &mut seed, args.degrees);
     let solution = ik(&chain, &target, &seed, &IkOptions::default())?;
+    check_finite(
+        "--position/--rpy/--seed",
+        "solution",
+        solution
+            .q
+            .iter()
+            .chain([&solution.position_residual, &solution.rotation_residual]),
+    )?;
     let joints = chain
         .joints()
         .iter()
