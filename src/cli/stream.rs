@@ -3,21 +3,11 @@
 use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
 use ibvs::features::FeatureError;
-use ibvs::frames::{FramePool, FrameProcessor, Observation};
-use ibvs::vision::{Params, Polarity, RawMoments, VisionError};
-use std::io::{self, BufRead, BufReader, ErrorKind, Read, Write};
+use ibvs::frames::{FramePool, FrameProcessor, FrameReader, Observation, StreamFormat};
+use ibvs::vision::{FRONT_END_COPIES, MemoryBudget, Params, Polarity, RawMoments, VisionError};
+use std::io::{self, BufReader, ErrorKind, Write};
 use std::num::NonZeroUsize;
 use std::time::Instant;
-
-/// How frames are laid out on stdin.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// Raw 8-bit gray frames of exactly `width * height` bytes, back to back
-    /// (`ffmpeg ... -f rawvideo -pix_fmt gray -`).
-    Gray8,
-    /// Concatenated binary PGM (P5, maxval 255) frames of the declared size.
-    Pgm,
-}
 
 /// Arguments of `ibvs stream`.
 #[derive(clap::Args, Debug)]
@@ -30,7 +20,7 @@ pub struct Args {
     pub height: u32,
     /// Frame format on stdin.
     #[arg(long, value_enum, default_value = "gray8")]
-    pub format: Format,
+    pub format: StreamFormat,
     /// Front-end implementation.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendKind,
@@ -48,111 +38,6 @@ pub struct Args {
     /// main thread.
     #[arg(long)]
     pub threads: Option<NonZeroUsize>,
-}
-
-/// What reading one frame gave.
-enum Read1 {
-    Frame,
-    End,
-}
-
-/// Fills `buf` completely; `Ok(n)` with `n < buf.len()` only at the end of the input.
-fn read_full(input: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
-    let mut got = 0;
-    while got < buf.len() {
-        match input.read(&mut buf[got..]) {
-            Ok(0) => break,
-            Ok(n) => got += n,
-            Err(e) if e.kind() == ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(got)
-}
-
-fn read_gray8(input: &mut impl Read, buf: &mut [u8], index: u64) -> anyhow::Result<Read1> {
-    let got = read_full(input, buf).context("reading stdin")?;
-    if got == 0 {
-        return Ok(Read1::End);
-    }
-    if got < buf.len() {
-        bail!(
-            "truncated frame {index} on stdin: {got} of {} bytes arrived before the end of the input",
-            buf.len()
-        );
-    }
-    Ok(Read1::Frame)
-}
-
-/// Reads one whitespace-separated PGM header token (skipping `#` comments); `None` at the end.
-fn pgm_token(input: &mut impl BufRead) -> anyhow::Result<Option<String>> {
-    let mut tok = Vec::new();
-    loop {
-        let byte = {
-            let b = input.fill_buf().context("reading stdin")?;
-            match b.first() {
-                None => break,
-                Some(&c) => c,
-            }
-        };
-        input.consume(1);
-        if byte == b'#' && tok.is_empty() {
-            let mut skip = Vec::new();
-            input
-                .read_until(b'\n', &mut skip)
-                .context("reading stdin")?;
-        } else if byte.is_ascii_whitespace() {
-            if !tok.is_empty() {
-                break;
-            }
-        } else {
-            tok.push(byte);
-            if tok.len() > 20 {
-                bail!("malformed PGM header: token longer than 20 bytes");
-            }
-        }
-    }
-    Ok(if tok.is_empty() {
-        None
-    } else {
-        Some(String::from_utf8_lossy(&tok).into_owned())
-    })
-}
-
-fn read_pgm(
-    input: &mut impl BufRead,
-    buf: &mut [u8],
-    index: u64,
-    width: u32,
-    height: u32,
-) -> anyhow::Result<Read1> {
-    let Some(magic) = pgm_token(input)? else {
-        return Ok(Read1::End);
-    };
-    if magic != "P5" {
-        bail!("frame {index} on stdin is not a binary PGM: magic {magic:?}, expected \"P5\"");
-    }
-    let mut field = |name: &str| -> anyhow::Result<u32> {
-        let tok = pgm_token(input)?
-            .with_context(|| format!("truncated PGM header of frame {index}: no {name}"))?;
-        tok.parse()
-            .with_context(|| format!("PGM header of frame {index}: {name} {tok:?} is not a number"))
-    };
-    let (w, h, maxval) = (field("width")?, field("height")?, field("maxval")?);
-    if (w, h) != (width, height) {
-        bail!("frame {index} on stdin is {w}x{h}, but --width/--height say {width}x{height}");
-    }
-    if maxval != 255 {
-        bail!("frame {index} on stdin has PGM maxval {maxval}; only 255 (8-bit gray) is supported");
-    }
-    let got = read_full(input, buf).context("reading stdin")?;
-    if got < buf.len() {
-        bail!(
-            "truncated frame {index} on stdin: {got} of {} pixel bytes arrived before the end of the input",
-            buf.len()
-        );
-    }
-    Ok(Read1::Frame)
 }
 
 /// A value serialized through its `Display` (written straight into the output, no `String`).
@@ -309,31 +194,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Polarity::Dark
         },
     };
+    // Each thread holds two frame buffers in flight and its front end's copies; the budget
+    // bounds the threads (and the frame size) before any buffer is allocated.
+    let budget = MemoryBudget::from_env()?;
+    let per_thread = 2 + FRONT_END_COPIES;
+    budget
+        .check_frame(args.width, args.height, per_thread)
+        .context("--width/--height")?;
     let opened = backend::open(args.backend, params)?;
     if let Some(n) = &opened.notice {
         eprintln!("{n}");
     }
     let kind = kind_of(opened.extractor.name());
     let threads = match args.threads {
-        Some(n) => n,
-        // One GPU serves every frame; CPU backends take every core.
+        Some(n) => {
+            budget
+                .check_frame(args.width, args.height, per_thread * n.get() as u64)
+                .with_context(|| format!("--threads {n}"))?;
+            n
+        }
+        // One GPU serves every frame; CPU backends take every core the budget allows.
         None if kind == BackendKind::Gpu => NonZeroUsize::MIN,
-        None => std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN),
+        None => {
+            let cores = std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN);
+            let per = u64::from(args.width) * u64::from(args.height) * per_thread;
+            let fit = usize::try_from(budget.bytes() / per).unwrap_or(usize::MAX);
+            cores.min(NonZeroUsize::new(fit).unwrap_or(NonZeroUsize::MIN))
+        }
     };
     let (width, height) = (args.width, args.height);
     let stdin = io::stdin();
     // A small buffer: reads of a whole frame bypass it and land in the frame directly.
     let mut input = BufReader::with_capacity(1 << 14, stdin.lock());
     let mut out = io::BufWriter::new(io::stdout().lock());
-    let mut read_index = 0u64;
-    let mut read = |frame: &mut [u8]| -> anyhow::Result<bool> {
-        let status = match args.format {
-            Format::Gray8 => read_gray8(&mut input, frame, read_index)?,
-            Format::Pgm => read_pgm(&mut input, frame, read_index, width, height)?,
-        };
-        read_index += 1;
-        Ok(matches!(status, Read1::Frame))
-    };
+    let mut reader = FrameReader::new(&mut input, args.format, width, height, "stdin");
+    let mut read = |frame: &mut [u8]| -> anyhow::Result<bool> { Ok(reader.read_into(frame)?) };
     let mut closed = false;
     let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {

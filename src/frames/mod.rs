@@ -1,9 +1,11 @@
 //! Frames into observations for camera pipelines, on any backend ([`crate::backend`]):
 //! [`FrameProcessor`] on the caller's thread without allocating per frame, [`FramePool`] on
-//! several threads with results in frame order.
+//! several threads with results in frame order; [`FrameReader`] reads them from a byte stream.
 
 mod pool;
 mod processor;
+mod reader;
 
 pub use pool::FramePool;
 pub use processor::{FrameProcessor, Observation};
+pub use reader::{FrameReader, MAX_PGM_HEADER_BYTES, ReadError, StreamFormat};
