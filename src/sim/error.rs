@@ -60,6 +60,15 @@ pub enum SimError {
         /// What failed.
         source: Box<crate::servo::ServoError>,
     },
+    /// The run would stop at its first frame: the target behind the camera or out of its view
+    /// at the initial pose, or the law refusing the first observation.
+    #[error("scenario {file}: the run would stop at its first frame: {detail}")]
+    FirstFrame {
+        /// The file (or built-in name).
+        file: String,
+        /// Why, with the values involved.
+        detail: String,
+    },
     /// The output folder exists and holds something that is not a previous run to replace.
     #[error("{path} already exists and is not empty{}", if *overwrite { " and holds no previous run to replace" } else { "" })]
     OutputOccupied {

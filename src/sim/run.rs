@@ -467,14 +467,16 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
     })
 }
 
-/// Everything [`simulate`] does before its loop, without keeping anything: [`setup`], then the
-/// taught frame rendered and taught to the servo on `extractor`. `Ok` exactly when a run gets
-/// past its set-up.
+/// Everything [`simulate`] does before its loop and on its first frame, without keeping
+/// anything: [`setup`], the taught frame rendered and taught to the servo on `extractor`, then
+/// the first frame at the initial pose rendered and given to the servo. `Ok` exactly when a run
+/// gets past its set-up and does not stop at its first frame (other than by converging).
 pub fn check(
     sc: &Scenario,
     source: &Source,
     extractor: &mut dyn FeatureExtractor,
 ) -> Result<(), SimError> {
+    let file = source.label.clone();
     let mut s = setup(sc, source)?;
     let taught_frame = render(&s.scene, &s.cam_taught, 0);
     s.servo
@@ -482,6 +484,25 @@ pub fn check(
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
+    let cam = fk(s.servo.chain(), &s.q_initial, &file)?;
+    let first = render(&s.scene, &cam, 1);
+    if !(first.true_depth > 0.0) {
+        return Err(SimError::FirstFrame {
+            file,
+            detail: format!(
+                "the target is behind the camera at the initial pose (its centre at depth {:.4} m)",
+                first.true_depth
+            ),
+        });
+    }
+    if let Action::Stop(stop) = s.servo.step(extractor, &first.image, &s.q_initial).action
+        && stop.cause != StopCause::Converged
+    {
+        return Err(SimError::FirstFrame {
+            file,
+            detail: stop.detail,
+        });
+    }
     Ok(())
 }
 
