@@ -28,6 +28,7 @@ pub use error::{DepthError, RobotError, UrdfProblem};
 pub use ik::{IkOptions, IkSolution, ik};
 pub use kinematics::TipKinematics;
 pub use rate::{LimitHit, LimitKind, RateOptions, RateOutput, resolved_rate};
+pub(crate) use urdf::read_urdf_text;
 pub use urdf::{
     MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_JOINTS, PathJoint, PathJointKind, UrdfTree,
     rpy_rotation,

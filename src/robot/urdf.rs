@@ -72,6 +72,30 @@ fn check_size(xml: &str) -> Result<(), UrdfProblem> {
     }
 }
 
+/// Reads a URDF file as text, at most [`MAX_URDF_BYTES`] of it: a larger file, or an endless
+/// stream, stops at the limit.
+pub(crate) fn read_urdf_text(path: &Path) -> Result<String, UrdfProblem> {
+    let read = |e: std::io::Error| UrdfProblem::Read(e.to_string());
+    let file = std::fs::File::open(path).map_err(read)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_URDF_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read)?;
+    if bytes.len() as u64 > MAX_URDF_BYTES {
+        return Err(UrdfProblem::TooLarge {
+            what: "file size in bytes",
+            count: bytes.len() as u64,
+            max: MAX_URDF_BYTES,
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        UrdfProblem::Read(format!(
+            "the file is not UTF-8 text (byte {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
 /// Type of a URDF joint as reported by [`UrdfTree::path_joints`] (fixed joints included).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PathJointKind {
@@ -133,26 +157,7 @@ impl UrdfTree {
             origin: origin.clone(),
             problem,
         };
-        let read = |e: std::io::Error| fail(UrdfProblem::Read(e.to_string()));
-        let file = std::fs::File::open(path).map_err(read)?;
-        // Read at most one byte more than the limit: a huge file or an endless stream stops there.
-        let mut bytes = Vec::new();
-        file.take(MAX_URDF_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(read)?;
-        if bytes.len() as u64 > MAX_URDF_BYTES {
-            return Err(fail(UrdfProblem::TooLarge {
-                what: "file size in bytes",
-                count: bytes.len() as u64,
-                max: MAX_URDF_BYTES,
-            }));
-        }
-        let text = String::from_utf8(bytes).map_err(|e| {
-            fail(UrdfProblem::Read(format!(
-                "the file is not UTF-8 text (byte {})",
-                e.utf8_error().valid_up_to()
-            )))
-        })?;
+        let text = read_urdf_text(path).map_err(fail)?;
         Self::from_str_named(&text, &origin)
     }
 

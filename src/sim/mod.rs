@@ -17,4 +17,4 @@ pub mod target;
 pub use error::SimError;
 pub use render::{Frame, Scene, render};
 pub use run::{RunOptions, RunResult, StopReason, simulate};
-pub use scenario::{BUILTIN, Scenario};
+pub use scenario::{BUILTIN, MAX_SCENARIO_BYTES, Scenario};

@@ -9,6 +9,7 @@ use crate::control::ControlConfig;
 use crate::vision::Params;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// The built-in scenarios, embedded in the binary: `(name, TOML text)`.
@@ -316,6 +317,9 @@ pub struct Source {
     pub dir: Option<PathBuf>,
 }
 
+/// The largest scenario file read, in bytes (1 MiB; the built-in ones take about 2 KB).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 impl Scenario {
     /// Parses and checks a scenario from TOML text; `label` names it in errors.
     pub fn from_toml_str(text: &str, label: &str) -> Result<Self, SimError> {
@@ -330,9 +334,25 @@ impl Scenario {
     /// Reads and checks a scenario file.
     pub fn from_file(path: &Path) -> Result<(Self, Source), SimError> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Read {
+        let read = |source| SimError::Read {
             file: label.clone(),
             source,
+        };
+        // At most one byte more than the limit is read: a huge file or an endless stream stops.
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(read)?;
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(read(std::io::Error::other(format!(
+                "the file is larger than the limit of {MAX_SCENARIO_BYTES} bytes"
+            ))));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            read(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            ))
         })?;
         let sc = Self::from_toml_str(&text, &label)?;
         let dir = path.parent().map(Path::to_path_buf);
@@ -394,11 +414,11 @@ impl Scenario {
             Some(d) => d.join(&self.robot.urdf),
             None => PathBuf::from(&self.robot.urdf),
         };
-        std::fs::read_to_string(&path).map_err(|e| SimError::Invalid {
+        crate::robot::read_urdf_text(&path).map_err(|e| SimError::Invalid {
             file: source.label.clone(),
             key: "robot.urdf".into(),
             value: format!("{:?}", self.robot.urdf),
-            why: format!("cannot read {}: {e}", path.display()),
+            why: format!("{}: {e}", path.display()),
         })
     }
 
