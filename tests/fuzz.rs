@@ -27,14 +27,35 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// One edit of a seed input; positions wrap around its length.
 #[derive(Debug, Clone)]
 enum Mutation {
-    Flip { at: usize, bit: u8 },
-    Set { at: usize, byte: u8 },
-    Insert { at: usize, bytes: Vec<u8> },
-    Delete { at: usize, len: usize },
-    Repeat { at: usize, len: usize, times: u8 },
-    Truncate { at: usize },
+    Flip {
+        at: usize,
+        bit: u8,
+    },
+    Set {
+        at: usize,
+        byte: u8,
+    },
+    Insert {
+        at: usize,
+        bytes: Vec<u8>,
+    },
+    Delete {
+        at: usize,
+        len: usize,
+    },
+    Repeat {
+        at: usize,
+        len: usize,
+        times: u8,
+    },
+    Truncate {
+        at: usize,
+    },
     /// The number at or after `at` replaced by an extreme one.
-    Number { at: usize, with: usize },
+    Number {
+        at: usize,
+        with: usize,
+    },
 }
 
 /// Numbers that break arithmetic: overflow, zero, negative, non-finite, huge sizes.
@@ -61,8 +82,11 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (at.clone(), proptest::collection::vec(any::<u8>(), 1..16))
             .prop_map(|(at, bytes)| Mutation::Insert { at, bytes }),
         (at.clone(), 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (at.clone(), 1usize..64, 2u8..16)
-            .prop_map(|(at, len, times)| Mutation::Repeat { at, len, times }),
+        (at.clone(), 1usize..64, 2u8..16).prop_map(|(at, len, times)| Mutation::Repeat {
+            at,
+            len,
+            times
+        }),
         at.clone().prop_map(|at| Mutation::Truncate { at }),
         (at, 0..EXTREMES.len()).prop_map(|(at, with)| Mutation::Number { at, with }),
     ]
@@ -254,7 +278,10 @@ fn fuzz_scenario_toml() {
 /// URDF text -> tree -> every chain from the root to a leaf -> forward kinematics.
 #[test]
 fn fuzz_urdf_loading() {
-    let corpus = vec![read("robots/motoman_upj.urdf"), read("tests/data/tilted_arm.urdf")];
+    let corpus = vec![
+        read("robots/motoman_upj.urdf"),
+        read("tests/data/tilted_arm.urdf"),
+    ];
     fuzz("urdf", &corpus, |bytes| {
         let Ok(text) = std::str::from_utf8(bytes) else {
             return Ok(());

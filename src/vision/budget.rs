@@ -5,9 +5,9 @@ use super::VisionError;
 
 /// Pixel-sized buffers alive at once while one frame goes through the front end: the frame,
 /// the closing and its intermediate, the enhanced image, the Otsu mask, the speckle-free mask
-/// and the stage images written by `ibvs preprocess`, rounded up (measured: 7.7 bytes per pixel
+/// and the stage images written by `ibvs preprocess`, with a margin (measured: 7.7 bytes per pixel
 /// at the peak of `ibvs preprocess` on the fast CPU path).
-pub const FRONT_END_COPIES: u64 = 8;
+pub const FRONT_END_COPIES: u64 = 9;
 
 /// How much memory frames may take: checked before any frame buffer is allocated, so that a
 /// frame too large for the budget is refused with its size and the limit instead of exhausting
@@ -159,7 +159,7 @@ mod tests {
                 ..
             }
         ));
-        // 32768 x 16000 x 8 bytes = 4 GiB: refused.
+        // 32768 x 16000 x 9 bytes = 4.5 GiB: refused.
         assert!(b.check_frame(32768, 16000, FRONT_END_COPIES).is_err());
     }
 }
