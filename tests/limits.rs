@@ -333,6 +333,8 @@ fn stream_frames_and_threads_fit_the_budget() {
     with_budget("16M", &args("1"))
         .refused_with("--width/--height: a 2000x2000 frame needs 44000000 bytes here");
     with_budget("128M", &args("8")).refused_with("--threads 8: a 2000x2000 frame");
+    // Thread counts are limited too (100,000 threads aborted the process, exit 134).
+    with_budget("1G", &args("100000")).refused_with("--threads 100000: at most 256 threads");
     let r = with_budget("128M", &args("2"));
     assert_eq!(r.code, Some(0), "{}", r.stderr);
 }

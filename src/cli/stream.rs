@@ -3,7 +3,9 @@
 use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
 use ibvs::features::FeatureError;
-use ibvs::frames::{FramePool, FrameProcessor, FrameReader, Observation, StreamFormat};
+use ibvs::frames::{
+    FramePool, FrameProcessor, FrameReader, MAX_THREADS, Observation, StreamFormat,
+};
 use ibvs::vision::{FRONT_END_COPIES, MemoryBudget, Params, Polarity, RawMoments, VisionError};
 use std::io::{self, BufReader, ErrorKind, Write};
 use std::num::NonZeroUsize;
@@ -208,6 +210,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let kind = kind_of(opened.extractor.name());
     let threads = match args.threads {
         Some(n) => {
+            if n.get() > MAX_THREADS {
+                bail!("--threads {n}: at most {MAX_THREADS} threads");
+            }
             budget
                 .check_frame(args.width, args.height, per_thread * n.get() as u64)
                 .with_context(|| format!("--threads {n}"))?;
@@ -219,7 +224,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let cores = std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN);
             let per = u64::from(args.width) * u64::from(args.height) * per_thread;
             let fit = usize::try_from(budget.bytes() / per).unwrap_or(usize::MAX);
-            cores.min(NonZeroUsize::new(fit).unwrap_or(NonZeroUsize::MIN))
+            cores
+                .min(NonZeroUsize::new(fit).unwrap_or(NonZeroUsize::MIN))
+                .min(NonZeroUsize::new(MAX_THREADS).unwrap_or(NonZeroUsize::MIN))
         }
     };
     let (width, height) = (args.width, args.height);

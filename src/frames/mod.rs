@@ -6,6 +6,6 @@ mod pool;
 mod processor;
 mod reader;
 
-pub use pool::FramePool;
+pub use pool::{FramePool, MAX_THREADS};
 pub use processor::{FrameProcessor, Observation};
 pub use reader::{FrameReader, MAX_PGM_HEADER_BYTES, ReadError, StreamFormat};

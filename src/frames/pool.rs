@@ -9,7 +9,7 @@
 //! fixed ring until their turn.
 
 use crate::features::ThesisFeatures;
-use crate::vision::{FeatureExtractor, FrameResult, VisionError, check_size};
+use crate::vision::{BackendFailure, FeatureExtractor, FrameResult, VisionError, check_size};
 use image::GrayImage;
 use std::any::Any;
 use std::num::NonZeroUsize;
@@ -19,6 +19,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::Observation;
+
+/// The most worker threads a pool starts.
+pub const MAX_THREADS: usize = 256;
 
 /// A frame on its way to a worker.
 struct Job {
@@ -104,6 +107,15 @@ impl FramePool {
     {
         check_size(width, height)?;
         let threads = threads.get();
+        if threads > MAX_THREADS {
+            return Err(VisionError::BadParameter {
+                name: "number of threads",
+                value: u32::try_from(threads).unwrap_or(u32::MAX),
+                max: MAX_THREADS as u32,
+                unit: "",
+            }
+            .into());
+        }
         let slots = 2 * threads;
         let (jobs, job_rx) = sync_channel::<Job>(slots);
         let (done_tx, done) = sync_channel::<Done>(slots);
@@ -118,7 +130,7 @@ impl FramePool {
                     ready_tx.clone(),
                     make.clone(),
                 );
-                std::thread::spawn(move || {
+                std::thread::Builder::new().spawn(move || {
                     let mut extractor = match make() {
                         Ok(x) => x,
                         Err(e) => {
@@ -131,7 +143,12 @@ impl FramePool {
                     work(&mut *extractor, &job_rx, &done_tx);
                 })
             })
-            .collect();
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| {
+                VisionError::Backend(BackendFailure::message(format!(
+                    "cannot start a worker thread: {e}"
+                )))
+            })?;
         drop(ready_tx);
         let mut pool = Self {
             width,

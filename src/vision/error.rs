@@ -41,15 +41,18 @@ pub enum VisionError {
         /// The budget in bytes.
         budget: u64,
     },
-    /// A front-end parameter is outside its stated range ([`crate::vision::MAX_RADIUS`]).
-    #[error("the {name} {value} is above the limit of {max} pixels")]
+    /// A parameter is outside its stated range ([`crate::vision::MAX_RADIUS`],
+    /// [`crate::frames::MAX_THREADS`]).
+    #[error("the {name} {value} is above the limit of {max}{unit}")]
     BadParameter {
-        /// Which parameter (`closing radius r`, `speckle radius rs`).
+        /// Which parameter (`closing radius r`, `speckle radius rs`, `number of threads`).
         name: &'static str,
         /// Its value.
         value: u32,
         /// The largest value accepted.
         max: u32,
+        /// The unit, with its leading space (` pixels`), or empty.
+        unit: &'static str,
     },
     /// Every pixel is 0, so the mean brightness of eq. 2.7 is 0 and the gain is undefined.
     #[error("the image is all black (mean 0): the brightness gain of eq. 2.7 is undefined")]

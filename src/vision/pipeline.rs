@@ -49,6 +49,7 @@ impl Params {
                     name,
                     value,
                     max: MAX_RADIUS,
+                    unit: " pixels",
                 });
             }
         }
