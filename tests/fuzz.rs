@@ -77,17 +77,13 @@ const EXTREMES: [&str; 12] = [
 fn mutation() -> impl Strategy<Value = Mutation> {
     let at = any::<usize>();
     prop_oneof![
-        (at.clone(), 0u8..8).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
-        (at.clone(), any::<u8>()).prop_map(|(at, byte)| Mutation::Set { at, byte }),
-        (at.clone(), proptest::collection::vec(any::<u8>(), 1..16))
+        (at, 0u8..8).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
+        (at, any::<u8>()).prop_map(|(at, byte)| Mutation::Set { at, byte }),
+        (at, proptest::collection::vec(any::<u8>(), 1..16))
             .prop_map(|(at, bytes)| Mutation::Insert { at, bytes }),
-        (at.clone(), 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (at.clone(), 1usize..64, 2u8..16).prop_map(|(at, len, times)| Mutation::Repeat {
-            at,
-            len,
-            times
-        }),
-        at.clone().prop_map(|at| Mutation::Truncate { at }),
+        (at, 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
+        (at, 1usize..64, 2u8..16).prop_map(|(at, len, times)| Mutation::Repeat { at, len, times }),
+        at.prop_map(|at| Mutation::Truncate { at }),
         (at, 0..EXTREMES.len()).prop_map(|(at, with)| Mutation::Number { at, with }),
     ]
 }

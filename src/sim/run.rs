@@ -486,7 +486,7 @@ pub fn check(
         })?;
     let cam = fk(s.servo.chain(), &s.q_initial, &file)?;
     let first = render(&s.scene, &cam, 1);
-    if !(first.true_depth > 0.0) {
+    if first.true_depth.is_nan() || first.true_depth <= 0.0 {
         return Err(SimError::FirstFrame {
             file,
             detail: format!(
