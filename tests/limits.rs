@@ -263,9 +263,11 @@ fn deeply_nested_urdf_is_refused_before_parsing() {
         &task1.replace("builtin:motoman_upj", "nested.urdf"),
     );
     let out = dir.path().join("out");
+    // The URDF file is named, not `<string>`.
     quick(&["run", &sc, "--out", out.to_str().unwrap()])
-        .refused_with("XML nesting depth 101 is above the limit of 100");
-    quick(&["scenario", "check", &sc]).refused_with("XML nesting depth");
+        .refused_with("nested.urdf: XML nesting depth 101 is above the limit of 100");
+    assert!(!out.exists());
+    quick(&["scenario", "check", &sc]).refused_with("nested.urdf: XML nesting depth");
 }
 
 #[test]
