@@ -343,17 +343,25 @@ fn a_huge_radius_is_handled_at_once() {
     let input = dir.path().join("frame.png");
     test_frame(20, 10).save(&input).unwrap();
     let out = dir.path().join("out");
-    fails(
-        &[
+    let args = |radius| {
+        [
             "preprocess",
             s(&input),
             "--out",
             s(&out),
             "--radius",
-            "4000000000",
-        ],
-        &input,
-        "single gray level (255)",
+            radius,
+        ]
+    };
+    fails(&args("1024"), &input, "single gray level (255)");
+    assert!(!out.exists());
+    // Beyond the stated limit the radius itself is the error, not its effect on the image.
+    let o = ibvs(&args("4000000000"));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(
+        err.trim_end(),
+        "error: the closing radius r 4000000000 is above the limit of 1024 pixels"
     );
     assert!(!out.exists());
 }
