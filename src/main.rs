@@ -60,10 +60,27 @@ fn main() -> std::process::ExitCode {
         Command::Sensitivity(a) => cli::sensitivity::run(a),
         Command::Study(a) => cli::study::run(a),
     };
+    // What is still buffered reaches stdout now, so that a failure to write it is reported.
+    let result = result.and_then(|()| {
+        use std::io::Write;
+        std::io::stdout().flush().map_err(cli::stdout_error)
+    });
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // One line, with the control characters of user strings (names, paths) escaped. A
+            // failing stderr has nowhere to be reported: the exit status still says it.
+            use std::io::Write;
+            let hint = if cli::is_previous_output(&e) {
+                " (pass --overwrite to replace it)"
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: {}{hint}",
+                cli::escaped(&format!("{e:#}"))
+            );
             std::process::ExitCode::FAILURE
         }
     }

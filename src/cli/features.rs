@@ -102,9 +102,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let m = measure(&args)?;
     let out = output(&args, &m)?;
     if args.json {
-        println!("{}", Value::Object(out));
+        outln!("{}", Value::Object(out))?;
     } else {
-        print!("{}", summary(&args, &m, &out));
+        super::write_stdout(&summary(&args, &m, &out))?;
     }
     print_notice(m.notice.as_deref());
     Ok(())
@@ -271,7 +271,7 @@ fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
         (None, None) => None,
     };
     let Some(focal) = args.focal else {
-        eprintln!(
+        errln!(
             "note: no interaction matrices (and no Tahri-Chaumette features): they need --focal F and --depth Z or --plane A,B,C"
         );
         return Ok(None);
@@ -283,7 +283,7 @@ fn camera(args: &Args) -> anyhow::Result<Option<(f64, Option<Plane>)>> {
         );
     }
     if plane.is_none() {
-        eprintln!(
+        errln!(
             "note: no interaction matrices: they need --depth Z or --plane A,B,C besides --focal"
         );
     }

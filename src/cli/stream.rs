@@ -7,7 +7,7 @@ use ibvs::frames::{
     FramePool, FrameProcessor, FrameReader, MAX_THREADS, Observation, StreamFormat,
 };
 use ibvs::vision::{FRONT_END_COPIES, MemoryBudget, Params, Polarity, RawMoments, VisionError};
-use std::io::{self, BufReader, ErrorKind, Write};
+use std::io::{self, BufReader, Write};
 use std::num::NonZeroUsize;
 use std::time::Instant;
 
@@ -156,17 +156,14 @@ fn json_line(index: u64, r: &Result<Observation, VisionError>) -> Line<'_> {
     line
 }
 
-/// Writes a line; `Ok(false)` when stdout was closed by the reader (the stream ends quietly).
-fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<bool> {
-    let res = serde_json::to_writer(&mut *out, line)
+/// Writes a line. A failed write (a reader that closed the pipe, a full disk) is an error: the
+/// output is incomplete.
+fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<()> {
+    serde_json::to_writer(&mut *out, line)
         .map_err(io::Error::from)
         .and_then(|()| out.write_all(b"\n"))
-        .and_then(|()| out.flush());
-    match res {
-        Ok(()) => Ok(true),
-        Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(false),
-        Err(e) => Err(e).context("writing stdout"),
-    }
+        .and_then(|()| out.flush())
+        .map_err(super::stdout_error)
 }
 
 /// The backend kind that opened `name` (for the pool's workers, after `auto` has chosen).
@@ -205,7 +202,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .context("--width/--height")?;
     let opened = backend::open(args.backend, params)?;
     if let Some(n) = &opened.notice {
-        eprintln!("{n}");
+        errln!("{n}");
     }
     let kind = kind_of(opened.extractor.name());
     let threads = match args.threads {
@@ -236,13 +233,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut out = io::BufWriter::new(io::stdout().lock());
     let mut reader = FrameReader::new(&mut input, args.format, width, height, "stdin");
     let mut read = |frame: &mut [u8]| -> anyhow::Result<bool> { Ok(reader.read_into(frame)?) };
-    let mut closed = false;
     let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {
             bail!("frame {index}: {e}");
         }
-        closed = !write_line(&mut out, &json_line(index, &r))?;
-        Ok(!closed)
+        write_line(&mut out, &json_line(index, &r))
+            .with_context(|| format!("writing the line of frame {index}"))?;
+        Ok(true)
     };
     let start = Instant::now();
     let (frames, backend_name) = if threads.get() == 1 {
@@ -267,16 +264,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })?;
         (pool.run(read, emit)?, pool.backend().to_string())
     };
-    if closed {
-        return Ok(());
-    }
     let secs = start.elapsed().as_secs_f64();
     let fps = if secs > 0.0 {
         frames as f64 / secs
     } else {
         0.0
     };
-    eprintln!(
+    errln!(
         "stream: {frames} frames of {width}x{height} in {secs:.3} s ({fps:.1} frames/s, backend {backend_name}, {threads} thread{})",
         if threads.get() == 1 { "" } else { "s" }
     );
