@@ -494,14 +494,16 @@ fn true_corners(
     )
 }
 
-/// Everything [`simulate`] does before its loop, without keeping anything: [`setup`], then the
-/// taught frame rendered and taught to the servo on `extractor`. `Ok` exactly when a run gets
-/// past its set-up.
+/// Everything [`simulate`] does before its loop and on its first frame, without keeping
+/// anything: [`setup`], the taught frame rendered and taught to the servo on `extractor`, then
+/// the first frame at the initial pose rendered and given to the servo. `Ok` exactly when a run
+/// gets past its set-up and does not stop at its first frame (other than by converging).
 pub fn check(
     sc: &Scenario,
     source: &Source,
     extractor: &mut dyn FeatureExtractor,
 ) -> Result<(), SimError> {
+    let file = source.label.clone();
     let mut s = setup(sc, source)?;
     let taught_frame = render(&s.scene, &s.cam_taught, 0);
     let points = true_corners(sc, &s.scene, &s.cam_taught, s.servo.needs_points());
@@ -510,6 +512,29 @@ pub fn check(
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
+    let cam = fk(s.servo.chain(), &s.q_initial, &file)?;
+    let first = render(&s.scene, &cam, 1);
+    if first.true_depth.is_nan() || first.true_depth <= 0.0 {
+        return Err(SimError::FirstFrame {
+            file,
+            detail: format!(
+                "the target is behind the camera at the initial pose (its centre at depth {:.4} m)",
+                first.true_depth
+            ),
+        });
+    }
+    let points = true_corners(sc, &s.scene, &cam, s.servo.needs_points());
+    if let Action::Stop(stop) = s
+        .servo
+        .step_with_points(extractor, &first.image, &s.q_initial, points)
+        .action
+        && stop.cause != StopCause::Converged
+    {
+        return Err(SimError::FirstFrame {
+            file,
+            detail: stop.detail,
+        });
+    }
     Ok(())
 }
 
