@@ -60,7 +60,9 @@ pub enum ReadError {
         problem: String,
     },
     /// A PGM frame's size differs from the stream's.
-    #[error("frame {index} on {stream} is {w}x{h}, but --width/--height say {width}x{height}")]
+    #[error(
+        "frame {index} on {stream} is {w}x{h}, but the stream's frame size is {width}x{height}"
+    )]
     SizeMismatch {
         /// The stream's name.
         stream: String,
@@ -307,7 +309,7 @@ mod tests {
         let e = read_all(b"P5 3 2 255 ", StreamFormat::Pgm, 2, 2).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "frame 0 on stdin is 3x2, but --width/--height say 2x2"
+            "frame 0 on stdin is 3x2, but the stream's frame size is 2x2"
         );
     }
 
