@@ -340,3 +340,33 @@ fn stream_frames_and_threads_fit_the_budget() {
     let r = with_budget("128M", &args("2"));
     assert_eq!(r.code, Some(0), "{}", r.stderr);
 }
+
+/// A run holds the front end's copies of a camera frame and the pictures it keeps: a camera
+/// whose run would not fit the budget is refused by `scenario check` and by `run` before
+/// anything is made, and a budget that fits lets the same scenario through the check.
+#[test]
+fn a_camera_whose_run_exceeds_the_budget_is_refused_at_set_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let task1 =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/task1.toml"))
+            .unwrap();
+    let big = task1.replacen(
+        "width = 640\nheight = 480",
+        "width = 8192\nheight = 8192",
+        1,
+    );
+    assert_ne!(big, task1);
+    let big = write(dir.path(), "big.toml", &big);
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    quick(&["scenario", "check", &big])
+        .refused_with("a 8192x8192 camera does not fit the memory budget");
+    quick(&["run", &big, "--out", out])
+        .refused_with("a 8192x8192 camera does not fit the memory budget");
+    assert!(!dir.path().join("out").exists());
+    // 640x480 frames times the copies a run holds: about 41 MB.
+    with_budget("32M", &["scenario", "check", "task1"])
+        .refused_with("does not fit the memory budget");
+    let ok = with_budget("64M", &["scenario", "check", "task1"]);
+    assert_eq!(ok.code, Some(0), "{}", ok.stderr);
+}

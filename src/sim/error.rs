@@ -36,6 +36,20 @@ pub enum SimError {
     /// No built-in scenario has this name and no such file exists.
     #[error("no built-in scenario or file named `{0}` (built-in: {1})")]
     UnknownScenario(String, String),
+    /// The run's frames do not fit the memory budget ([`crate::vision::MemoryBudget`]): the
+    /// front end's copies of a camera frame and the pictures a run keeps.
+    #[error("scenario {file}: a {width}x{height} camera does not fit the memory budget")]
+    OverBudget {
+        /// The file (or built-in name).
+        file: String,
+        /// The camera's width (px).
+        width: u32,
+        /// The camera's height (px).
+        height: u32,
+        /// The budget's refusal, or a malformed budget.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// The robot model could not be built.
     #[error("scenario {file}: robot")]
     Robot {

@@ -361,6 +361,7 @@ pub struct Setup {
 pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
     let file = source.label.clone();
     sc.validate(&file)?;
+    check_memory(sc, &file)?;
     let urdf = sc.urdf_text(source)?;
     let chain = robot::UrdfTree::from_str_named(&urdf, &sc.urdf_origin(source))
         .and_then(|t| t.chain(&sc.robot.root, &sc.robot.tip))
@@ -468,6 +469,27 @@ pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
         target_symmetry,
         q_initial,
     })
+}
+
+/// Frame-sized buffers a run holds at most: the front end's copies, the rendered frame and its
+/// source, the taught frame, and the pictures it keeps for its outputs (up to
+/// [`super::pictures::MAX_KEPT`], plus one being added).
+pub const RUN_FRAME_COPIES: u64 =
+    crate::vision::FRONT_END_COPIES + 3 + super::pictures::MAX_KEPT as u64 + 1;
+
+/// Refuses a camera whose run would not fit the memory budget, before anything is made.
+fn check_memory(sc: &Scenario, file: &str) -> Result<(), SimError> {
+    let (width, height) = (sc.camera.width, sc.camera.height);
+    let over = |source: Box<dyn std::error::Error + Send + Sync>| SimError::OverBudget {
+        file: file.to_string(),
+        width,
+        height,
+        source,
+    };
+    let budget = crate::vision::MemoryBudget::from_env().map_err(|e| over(Box::new(e)))?;
+    budget
+        .check_frame(width, height, RUN_FRAME_COPIES)
+        .map_err(|e| over(Box::new(e)))
 }
 
 /// The target's corners projected through the true camera at `cam` (px), in outline order, when
