@@ -459,7 +459,10 @@ impl Servo {
             Err(e) => {
                 tick.action = stop(
                     StopCause::of_control_error(&e),
-                    format!("the control law stopped at iteration {it}: {e}"),
+                    format!(
+                        "the control law stopped at iteration {it}: {}",
+                        crate::error_chain(&e)
+                    ),
                 );
                 return tick;
             }

@@ -19,7 +19,7 @@ pub enum ControlError {
         min_area: u64,
     },
     /// A moment feature is undefined at this view (e.g. alpha of a square).
-    #[error("feature undefined: {0}")]
+    #[error("feature undefined")]
     Feature(#[from] FeatureError),
     /// A value that must be finite was not (a feature, a Jacobian entry, the twist).
     #[error("non-finite value in {what}")]
@@ -97,4 +97,19 @@ pub enum ControlError {
         /// What is wrong with it.
         reason: String,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The feature's error is the cause in the chain, said once (not also in the message).
+    #[test]
+    fn a_feature_error_is_said_once_in_its_chain() {
+        let e = ControlError::from(FeatureError::NoObject);
+        let inner = FeatureError::NoObject.to_string();
+        let chain = crate::error_chain(&e);
+        assert_eq!(chain, format!("feature undefined: {inner}"));
+        assert_eq!(chain.matches(&inner).count(), 1);
+    }
 }
