@@ -3,7 +3,7 @@
   Motoman UPJ-class 6-axis arm: an ESTIMATE, not manufacturer data.
 
   No datasheet, DH table or URDF of the Motoman UPJ (the arm of the thesis) is public. These
-  numbers are the geometry of Motoman's small SV3X arm, as fixed in REFERENCE.md section 6 of
+  numbers are the geometry of Motoman's small SV3X arm, as fixed in docs/reference.md section 6 of
   this project (standard DH, m and deg):
 
       i  theta offset   d      a      alpha
