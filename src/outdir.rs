@@ -200,6 +200,12 @@ impl Staging {
             Found::Empty => std::fs::rename(&self.tmp, &self.dest),
             Found::Previous => return self.replace_previous(),
         };
+        self.settle(outcome)
+    }
+
+    /// The outcome of the rename that publishes: done, refused (the output is kept aside), or
+    /// another failure.
+    fn settle(&mut self, outcome: io::Result<()>) -> Result<PathBuf, OutDirError> {
         match outcome {
             Ok(()) => {
                 self.done = true;
@@ -219,17 +225,8 @@ impl Staging {
             Ok(()) => {}
             Err(e) if e.kind() == io::ErrorKind::NotFound => {
                 // Removed meanwhile: take the now absent destination.
-                return match rename_noreplace(&self.tmp, &self.dest) {
-                    Ok(()) => {
-                        self.done = true;
-                        Ok(self.dest.clone())
-                    }
-                    Err(e) if refused(&e) => Err(self.keep_aside()),
-                    Err(e) => Err(OutDirError::io(
-                        "moving the output into place at",
-                        &self.dest,
-                    )(e)),
-                };
+                let outcome = rename_noreplace(&self.tmp, &self.dest);
+                return self.settle(outcome);
             }
             Err(e) if unsupported(&e) => return self.replace_previous_by_moving_aside(),
             Err(e) => {
