@@ -232,6 +232,7 @@ impl GpuExtractor {
             self.params.speckle_radius,
             &dims,
             super::morph::MERGE,
+            Some(self.ctx.info().device_type == wgpu::DeviceType::Cpu),
         );
         let batch = u32::try_from(self.batch).map_err(backend)?;
         dims.check(self.ctx.limits(), &plans, batch)

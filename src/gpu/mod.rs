@@ -38,6 +38,7 @@ pub(crate) mod moments;
 pub(crate) mod morph;
 pub(crate) mod otsu;
 pub(crate) mod params;
+pub(crate) mod sweep;
 pub(crate) mod wide;
 
 #[cfg(test)]

@@ -7,12 +7,18 @@
 //! operations per pixel at `r = 10`), or, where that gives none, the disk's chords from a
 //! sparse table per row (O(r) per pixel).
 
-use super::{FrameDims, GpuContext, params::Step};
+use super::{FrameDims, GpuContext, params::Step, sweep::Shape};
 use crate::vision::closing::{disk_half_widths, effective_radius};
 use crate::vision::decompose::{Factor, disk_decomposition};
+use std::collections::HashMap;
+use std::sync::Mutex;
 
-/// WGSL source (with `shaders/params.wgsl` prepended).
-pub const SOURCE: &str = shader_source!("morph.wgsl");
+/// WGSL source (with `shaders/params.wgsl` and `shaders/step.wgsl` prepended).
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/params.wgsl"),
+    include_str!("../../shaders/step.wgsl"),
+    include_str!("../../shaders/morph.wgsl")
+);
 
 /// Largest radius the shaders' 32-bit arithmetic takes (`r^2` and indices stay far below
 /// 2^31).
@@ -45,6 +51,8 @@ pub enum Entry {
     ChordLevel,
     /// The disk's chords from the sparse table.
     Chords,
+    /// The whole dilation in one pass of the generated sweep shader ([`super::sweep`]).
+    Sweep(Shape),
 }
 
 /// A buffer a pass reads or writes, by role.
@@ -84,6 +92,7 @@ impl Op {
     pub fn groups(&self) -> (u32, u32) {
         let (x, y) = match self.entry {
             Entry::Chords => (16, 16),
+            Entry::Sweep(shape) => return shape.groups(self.step.cols, self.step.rows),
             _ => (GROUP_RUNS.0 * RUN, GROUP_RUNS.1),
         };
         (self.step.cols.div_ceil(x), self.step.rows.div_ceil(y))
@@ -263,6 +272,8 @@ pub enum Scheme {
     Identity,
     /// The decomposition's passes on padded regions.
     Chain(Chain),
+    /// Two passes of the generated sweep shader.
+    Sweep(Shape),
     /// Chords from a per-row sparse table with `levels` levels above level 0.
     Chords {
         /// The radius.
@@ -273,12 +284,17 @@ pub enum Scheme {
 }
 
 impl Scheme {
-    /// The scheme for disk(`r`) on a `width` x `height` frame, at most `merge` offsets per
-    /// pass of a chain ([`MERGE`] in the extractor).
-    pub fn new(r: u32, width: u32, height: u32, merge: usize) -> Self {
+    /// The scheme for disk(`r`) on a `width` x `height` frame: with `sweep` = `Some(cpu)`, the
+    /// sweep shaped for a CPU adapter or a GPU ([`Shape::new`]) where the radius allows, else
+    /// (or with `None`) the decomposition's chain with at most `merge` offsets per pass
+    /// ([`MERGE`] in the extractor), else the chords.
+    pub fn new(r: u32, width: u32, height: u32, merge: usize, sweep: Option<bool>) -> Self {
         let r = effective_radius(r, width, height);
         if r == 0 {
             return Scheme::Identity;
+        }
+        if let Some(shape) = sweep.and_then(|cpu| Shape::new(r, cpu)) {
+            return Scheme::Sweep(shape);
         }
         match disk_decomposition(r) {
             Some(d) => Scheme::Chain(Chain::new(&d.factors, d.shift, merge)),
@@ -457,6 +473,20 @@ impl Program {
             Scheme::Identity => {
                 ops.push(transfer(Buf::Output, img, Buf::Input, img, (0, 0), 0));
             }
+            Scheme::Sweep(shape) => {
+                for (src, dst, inv) in [(Buf::Input, Buf::Tmp, inv1), (Buf::Tmp, Buf::Output, inv2)]
+                {
+                    let mut s = step(dims, img, img, &[], inv);
+                    s.count = shape.band;
+                    ops.push(Op {
+                        entry: Entry::Sweep(*shape),
+                        step: s,
+                        src,
+                        sq: src,
+                        dst,
+                    });
+                }
+            }
             Scheme::Chain(chain) => {
                 let pad = Region::pad(pad.expect("the chain scheme needs a padded region"));
                 let chain_ops = |ops: &mut Vec<Op>, rot: u8| {
@@ -555,10 +585,11 @@ pub struct Plans {
 
 impl Plans {
     /// The programs for radii `r` (closing) and `rs` (opening) on frames of `dims`, at most
-    /// `merge` offsets per chain pass.
-    pub fn new(r: u32, rs: u32, dims: &FrameDims, merge: usize) -> Self {
-        let close = Scheme::new(r, dims.width, dims.height, merge);
-        let open = Scheme::new(rs, dims.width, dims.height, merge);
+    /// `merge` offsets per chain pass, with the sweep where `sweep` asks for it
+    /// ([`Scheme::new`]).
+    pub fn new(r: u32, rs: u32, dims: &FrameDims, merge: usize, sweep: Option<bool>) -> Self {
+        let close = Scheme::new(r, dims.width, dims.height, merge, sweep);
+        let open = Scheme::new(rs, dims.width, dims.height, merge, sweep);
         let chains = [&close, &open].into_iter().filter_map(|s| match s {
             Scheme::Chain(c) => Some(c),
             _ => None,
@@ -583,13 +614,15 @@ impl Plans {
     }
 }
 
-/// The morphology pipelines.
+/// The morphology pipelines: those of `morph.wgsl`, and the sweep's, compiled per radius and
+/// run when first used.
 #[derive(Debug)]
 pub struct Morph {
     combine: wgpu::ComputePipeline,
     transfer: wgpu::ComputePipeline,
     chord_level: wgpu::ComputePipeline,
     chords: wgpu::ComputePipeline,
+    sweeps: Mutex<HashMap<(u32, u32), wgpu::ComputePipeline>>,
 }
 
 /// Resolves a [`Buf`] to a device buffer.
@@ -604,7 +637,20 @@ impl Morph {
             transfer: ctx.pipeline(&m, "transfer"),
             chord_level: ctx.pipeline(&m, "chord_level"),
             chords: ctx.pipeline(&m, "chords"),
+            sweeps: Mutex::new(HashMap::new()),
         }
+    }
+
+    /// The sweep pipeline of `shape` (its radius and run), compiled once.
+    fn sweep(&self, ctx: &GpuContext, shape: &Shape) -> wgpu::ComputePipeline {
+        let mut cache = self.sweeps.lock().unwrap_or_else(|e| e.into_inner());
+        cache
+            .entry((shape.radius, shape.run))
+            .or_insert_with(|| {
+                let m = ctx.module("sweep.wgsl", &super::sweep::source(shape));
+                ctx.pipeline(&m, "sweep")
+            })
+            .clone()
     }
 
     /// The dispatches of a program whose workgroup layer 0 computes frame `frame` of the
@@ -622,6 +668,7 @@ impl Morph {
             .ops
             .iter()
             .map(|op| {
+                let sweep;
                 let uniform = ctx
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -630,6 +677,13 @@ impl Morph {
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
                 let (pipeline, entries): (_, Vec<(u32, &wgpu::Buffer)>) = match op.entry {
+                    Entry::Sweep(shape) => {
+                        sweep = self.sweep(ctx, &shape);
+                        (
+                            &sweep,
+                            vec![(0, &uniform), (1, buffer(op.src)), (3, buffer(op.dst))],
+                        )
+                    }
                     Entry::Combine => (
                         &self.combine,
                         vec![
@@ -889,6 +943,13 @@ pub mod twin {
                     chord_level(&op.step, &mut levels);
                     put(&mut bufs, op.src, levels);
                 }
+                Entry::Sweep(shape) => {
+                    let src = take(&mut bufs, op.src);
+                    let mut dst = take(&mut bufs, op.dst);
+                    crate::gpu::sweep::twin::sweep(&shape, &op.step, &src, &mut dst);
+                    put(&mut bufs, op.src, src);
+                    put(&mut bufs, op.dst, dst);
+                }
                 Entry::Chords => {
                     let levels = take(&mut bufs, op.src);
                     let half = take(&mut bufs, op.sq);
@@ -936,8 +997,9 @@ mod tests {
 
     /// The closing (thesis 2.2) and the speckle opening (docs/reference.md 2.6) of the twin,
     /// which runs the GPU's programs pass for pass, equal the reference for every radius in
-    /// 0..=30, on frames whose sizes are not multiples of 4 or 16, with the chain scheme where
-    /// a decomposition exists and the chord scheme elsewhere.
+    /// 0..=30, on frames whose sizes are not multiples of 4 or 16: with the sweep (shaped for a
+    /// CPU adapter and for a GPU), and without it, the chain scheme where a decomposition
+    /// exists and the chord scheme elsewhere.
     #[test]
     fn twin_programs_equal_the_reference() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
@@ -948,18 +1010,23 @@ mod tests {
                 image::Luma([if rng.gen_bool(0.6) { 255 } else { 0 }])
             });
             let dims = FrameDims::new(w, h);
-            for merge in [1, MERGE] {
-                let plans = Plans::new(r, r, &dims, merge);
+            for (merge, sweep) in [
+                (1, None),
+                (MERGE, None),
+                (MERGE, Some(true)),
+                (MERGE, Some(false)),
+            ] {
+                let plans = Plans::new(r, r, &dims, merge, sweep);
                 let words = pad_words(&plans);
                 assert_eq!(
                     twin::run(&plans.closing, words, &img),
                     close(&img, r),
-                    "closing r = {r}, {w}x{h}, merge {merge}"
+                    "closing r = {r}, {w}x{h}, merge {merge}, sweep {sweep:?}"
                 );
                 assert_eq!(
                     twin::run(&plans.opening, words, &mask),
                     open_mask(&mask, r),
-                    "opening r = {r}, {w}x{h}, merge {merge}"
+                    "opening r = {r}, {w}x{h}, merge {merge}, sweep {sweep:?}"
                 );
             }
         }
@@ -973,7 +1040,7 @@ mod tests {
             let img = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.r#gen()]));
             let dims = FrameDims::new(w, h);
             let want = close(&img, 10);
-            let plans = Plans::new(10, 2, &dims, MERGE);
+            let plans = Plans::new(10, 2, &dims, MERGE, None);
             assert_eq!(twin::run(&plans.closing, pad_words(&plans), &img), want);
             let r = effective_radius(10, w, h);
             let chords = Program::new(
@@ -994,11 +1061,11 @@ mod tests {
     /// two groups of pairs).
     #[test]
     fn radius_10_chain_costs() {
-        let Scheme::Chain(c) = Scheme::new(10, 640, 480, 1) else {
+        let Scheme::Chain(c) = Scheme::new(10, 640, 480, 1, None) else {
             panic!("r = 10 has a decomposition");
         };
         assert_eq!((c.steps.len(), c.ops_per_pixel()), (17, 20));
-        let Scheme::Chain(c) = Scheme::new(10, 640, 480, MERGE) else {
+        let Scheme::Chain(c) = Scheme::new(10, 640, 480, MERGE, None) else {
             panic!("r = 10 has a decomposition");
         };
         assert_eq!((c.steps.len(), c.ops_per_pixel()), (5, 43));

@@ -1,7 +1,7 @@
 //! Every WGSL shader parses and validates with naga (no GPU needed); the `Params` struct each
 //! gets from `shaders/params.wgsl` matches `gpu::Params` field for field, `struct Step` of
-//! `morph.wgsl` matches `gpu::params::Step`, and the shared constants have the values of
-//! `gpu::params::CONSTANTS`.
+//! `shaders/step.wgsl` (in `morph.wgsl` and the generated sweeps) matches `gpu::params::Step`,
+//! and the shared constants have the values of `gpu::params::CONSTANTS`.
 
 use crate::gpu;
 
@@ -134,7 +134,7 @@ fn shader_constants_match_rust() {
     // The workgroup sizes the dispatches assume.
     let (_, moments) = &modules[6];
     let ep = &moments.entry_points[0];
-    assert_eq!(ep.workgroup_size, [16, 16, 1]);
+    assert_eq!(ep.workgroup_size, [gpu::moments::GROUP_TILES, 1, 1]);
     let (_, morph) = &modules[1];
     for ep in &morph.entry_points {
         let (x, y) = if ep.name == "chords" {
@@ -146,15 +146,48 @@ fn shader_constants_match_rust() {
     }
 }
 
+/// The generated sweep shaders (`gpu::sweep::source`) of every radius, in both shapes: they
+/// validate, declare `Step` as `gpu::params::Step` and the workgroup size the dispatches
+/// assume, and use 32-bit integers only.
+#[test]
+fn every_generated_sweep_validates() {
+    use gpu::sweep::{GROUP, MAX_RADIUS, Shape};
+    let size = std::mem::size_of::<gpu::params::Step>();
+    for r in 1..=MAX_RADIUS {
+        for cpu in [true, false] {
+            let shape = Shape::new(r, cpu).expect("a sweep radius");
+            let name = format!("sweep r = {r}, run {}", shape.run);
+            let source = gpu::sweep::source(&shape);
+            let module = parse(&name, &source);
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&source)));
+            check_struct(&name, &module, "Step", &gpu::params::Step::FIELDS, size);
+            assert_eq!(module.entry_points.len(), 1, "{name}");
+            assert_eq!(
+                module.entry_points[0].workgroup_size,
+                [GROUP, 1, 1],
+                "{name}"
+            );
+            assert_32_bit(&name, &module);
+        }
+    }
+}
+
+fn assert_32_bit(name: &str, module: &naga::Module) {
+    for (_, ty) in module.types.iter() {
+        if let naga::TypeInner::Scalar(s) | naga::TypeInner::Vector { scalar: s, .. } = ty.inner {
+            assert!(s.width <= 4, "{name}: 64-bit type {:?}", ty.name);
+        }
+    }
+}
+
 #[test]
 fn shaders_use_32_bit_integers_only() {
     for (name, source) in SHADERS {
-        let module = parse(name, source);
-        for (_, ty) in module.types.iter() {
-            if let naga::TypeInner::Scalar(s) | naga::TypeInner::Vector { scalar: s, .. } = ty.inner
-            {
-                assert!(s.width <= 4, "{name}: 64-bit type {:?}", ty.name);
-            }
-        }
+        assert_32_bit(name, &parse(name, source));
     }
 }

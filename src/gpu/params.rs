@@ -1,7 +1,7 @@
 //! The parameter structs and constants shared by Rust and the shaders.
 //!
 //! `Params` and the constants mirror `shaders/params.wgsl` (prepended to every shader), `Step`
-//! mirrors `struct Step` of `shaders/morph.wgsl`; `tests/shaders.rs` checks fields and constant
+//! mirrors `struct Step` of `shaders/step.wgsl`; `gpu::naga_check` checks fields and constant
 //! values against the WGSL with naga.
 
 /// Uniform parameters of a frame size, one `u32` each (`struct Params` in `params.wgsl`).
@@ -90,7 +90,7 @@ pub const CONSTANTS: [(&str, u32); 15] = [
     ("RUN", super::morph::RUN),
 ];
 
-/// Uniform parameters of one morphology dispatch (`struct Step` in `morph.wgsl`).
+/// Uniform parameters of one morphology dispatch (`struct Step` in `step.wgsl`).
 ///
 /// A "region" is a rectangle of whole words in a buffer holding one such rectangle per frame:
 /// word `(cw, r)` of frame `z` is at `z * frame + base + r * stride + cw`. Offsets are pixels.
@@ -138,7 +138,7 @@ pub struct Step {
 }
 
 impl Step {
-    /// Field names in declaration order, as `morph.wgsl` spells them.
+    /// Field names in declaration order, as `step.wgsl` spells them.
     pub const FIELDS: [&'static str; 21] = [
         "width",
         "height",

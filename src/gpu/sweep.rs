@@ -1,0 +1,320 @@
+//! The disk dilation (and, inverted, erosion) of one radius in a single pass: the fixed part
+//! `shaders/sweep.wgsl` and an entry point generated here for the radius, as straight-line code
+//! on named values (so that a software adapter keeps every value in registers), and [`twin`],
+//! which runs the same steps on the CPU.
+//!
+//! A thread owns a strip of [`Shape::run`] words of a band of [`Shape::band`] rows. For each
+//! source row from `r` above the band to `r` below it, it fetches the strip with
+//! [`Shape::halo`] words either side, builds the row's sparse table (level `k`: the max over
+//! `2^k` pixels), takes each chord `[x - w, x + w]` of the disk as the max of two entries of
+//! one level, and folds the chords into `2r` running maxima, one per output row still open; the
+//! one that has seen all its `2r + 1` rows is written. Per output word and source row that is
+//! `2r` maxima for the rows, two per distinct half width and one per table level per strip
+//! word: at `r = 10`, about 10 byte-wise max operations per pixel, with one read per source
+//! word and one write per output word.
+
+use crate::vision::closing::disk_half_widths;
+
+/// Largest radius done by the sweep (beyond it, `gpu::morph`'s other schemes).
+pub const MAX_RADIUS: u32 = 32;
+
+/// Threads per workgroup, along the strips (`@workgroup_size(GROUP, 1)`).
+pub const GROUP: u32 = 8;
+
+/// The shape of the generated pass: its radius and how much of the frame one thread takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Shape {
+    /// The disk radius (1 to [`MAX_RADIUS`]).
+    pub radius: u32,
+    /// Words (4 pixels each) of a row one thread computes.
+    pub run: u32,
+    /// Output rows of one thread (the `count` of the pass's `Step`).
+    pub band: u32,
+}
+
+impl Shape {
+    /// The shape for disk(`radius`) on an adapter that runs shaders on the CPU (`cpu`: long
+    /// strips, about 200 running maxima per thread, tall bands) or on a GPU (one word per
+    /// thread, 32-row bands); `None` for radius 0 or above [`MAX_RADIUS`].
+    pub fn new(radius: u32, cpu: bool) -> Option<Self> {
+        if radius == 0 || radius > MAX_RADIUS {
+            return None;
+        }
+        let (run, band) = if cpu {
+            let mut run = 8;
+            while run > 1 && 2 * radius * run > 192 {
+                run /= 2;
+            }
+            (run, 96)
+        } else {
+            (1, 32)
+        };
+        Some(Self { radius, run, band })
+    }
+
+    /// Words fetched either side of the strip: the disk reaches `radius` pixels.
+    pub fn halo(&self) -> u32 {
+        self.radius.div_ceil(4)
+    }
+
+    /// Words of the strip with its halo.
+    pub fn words(&self) -> u32 {
+        self.run + 2 * self.halo()
+    }
+
+    /// Highest sparse-table level: the widest chord, `2r + 1` pixels, takes two of its entries.
+    pub fn top_level(&self) -> u32 {
+        (2 * self.radius + 1).ilog2()
+    }
+
+    /// Workgroups in x and y for `cols` words and `rows` rows.
+    pub fn groups(&self, cols: u32, rows: u32) -> (u32, u32) {
+        (
+            cols.div_ceil(self.run).div_ceil(GROUP),
+            rows.div_ceil(self.band),
+        )
+    }
+
+    /// The chord of half width `w` for output word `j` of the strip: the table level and the
+    /// strip byte positions of the two words whose max it is.
+    fn chord(&self, w: u32, j: u32) -> (u32, u32, u32) {
+        let k = (2 * w + 1).ilog2();
+        let c = 4 * (self.halo() + j);
+        (k, c - w, c + w + 1 - (1 << k))
+    }
+}
+
+/// Half width of the chord each running maximum takes from a source row: `half[i]` for the row
+/// `i - r` below the output row (the disk is symmetric), `i` in `0..=2r`.
+fn half_widths(r: u32) -> Vec<u32> {
+    disk_half_widths(r)
+}
+
+/// The distinct half widths of disk(`r`), ascending.
+fn distinct(r: u32) -> Vec<u32> {
+    let mut w = half_widths(r);
+    w.sort_unstable();
+    w.dedup();
+    w
+}
+
+/// WGSL of the pass for `shape` (its radius and run; the band is a uniform): the fixed part of
+/// `shaders/sweep.wgsl` after `params.wgsl` and `step.wgsl`, then the generated entry point.
+pub fn source(shape: &Shape) -> String {
+    use std::fmt::Write;
+    let (r, run, halo, n) = (shape.radius, shape.run, shape.halo(), shape.words());
+    let top = shape.top_level();
+    let half = half_widths(r);
+    let mut s = String::new();
+    s.push_str(include_str!("../../shaders/params.wgsl"));
+    s.push_str(include_str!("../../shaders/step.wgsl"));
+    s.push_str(include_str!("../../shaders/sweep.wgsl"));
+    let _ = writeln!(s, "\n// Generated for radius {r}, {run} words per thread.");
+    let _ = writeln!(s, "const RADIUS: u32 = {r}u;\nconst RUN: u32 = {run}u;\n");
+    let _ = writeln!(s, "@compute @workgroup_size({GROUP}, 1)");
+    s.push_str("fn sweep(@builtin(global_invocation_id) gid: vec3<u32>) {\n");
+    let _ = writeln!(s, "    let cw0 = i32(gid.x * {run}u);");
+    s.push_str("    let y0 = gid.y * step.count;\n");
+    s.push_str("    if cw0 >= i32(step.cols) || y0 >= step.rows {\n        return;\n    }\n");
+    s.push_str("    let y1 = i32(min(y0 + step.count, step.rows));\n");
+    s.push_str("    let z = gid.z + step.frame;\n");
+    // Running maxima: a{i}_{j} for the output row i + 1 - r rows below the one emitted next.
+    for i in 0..2 * r {
+        for j in 0..run {
+            let _ = writeln!(s, "    var a{i}_{j} = 0u;");
+        }
+    }
+    let _ = writeln!(s, "    for (var y = i32(y0) - {r}; y < y1 + {r}; y++) {{");
+    // Level 0: the strip and its halo.
+    for q in 0..n {
+        let _ = writeln!(
+            s,
+            "        let m0_{q} = fetch(z, cw0 + {}, y);",
+            q as i32 - halo as i32
+        );
+    }
+    // The word of level `k` starting at strip byte `pos` (0 past the strip).
+    let get = |k: u32, pos: u32| -> String {
+        let (q, b) = (pos / 4, pos % 4);
+        let word = |q: u32| {
+            if q < n {
+                format!("m{k}_{q}")
+            } else {
+                "0u".to_string()
+            }
+        };
+        if b == 0 {
+            word(q)
+        } else {
+            format!("funnel({}, {}, {b}u)", word(q), word(q + 1))
+        }
+    };
+    for k in 1..=top {
+        for q in 0..n {
+            let _ = writeln!(
+                s,
+                "        let m{k}_{q} = max4(m{}_{q}, {});",
+                k - 1,
+                get(k - 1, 4 * q + (1 << (k - 1)))
+            );
+        }
+    }
+    // Chords: c{w}_{j}.
+    for w in distinct(r) {
+        for j in 0..run {
+            let (k, a, b) = shape.chord(w, j);
+            if w == 0 {
+                let _ = writeln!(s, "        let c0_{j} = {};", get(0, a));
+            } else {
+                let _ = writeln!(
+                    s,
+                    "        let c{w}_{j} = max4({}, {});",
+                    get(k, a),
+                    get(k, b)
+                );
+            }
+        }
+    }
+    // The output row r above this source row is complete; the others move up by one.
+    s.push_str(&format!("        if y - {r} >= i32(y0) {{\n"));
+    for j in 0..run {
+        let _ = writeln!(
+            s,
+            "            emit(z, cw0 + {j}, y - {r}, max4(a0_{j}, c{}_{j}));",
+            half[0]
+        );
+    }
+    s.push_str("        }\n");
+    for i in 0..2 * r {
+        for j in 0..run {
+            if i + 1 < 2 * r {
+                let _ = writeln!(
+                    s,
+                    "        a{i}_{j} = max4(a{}_{j}, c{}_{j});",
+                    i + 1,
+                    half[(i + 1) as usize]
+                );
+            } else {
+                let _ = writeln!(s, "        a{i}_{j} = c{}_{j};", half[(i + 1) as usize]);
+            }
+        }
+    }
+    s.push_str("    }\n}\n");
+    s
+}
+
+#[cfg(test)]
+pub mod twin {
+    //! `shaders/sweep.wgsl` with its generated entry point, on the CPU: the same fetches,
+    //! table levels, chords and running maxima, thread by thread.
+
+    use super::{Shape, distinct, half_widths};
+    use crate::gpu::morph::twin::max4;
+    use crate::gpu::params::Step;
+
+    fn funnel(lo: u32, hi: u32, s: u32) -> u32 {
+        (lo >> (8 * s)) | (hi << (32 - 8 * s))
+    }
+
+    fn fetch(st: &Step, src: &[u32], cw: i32, y: i32) -> u32 {
+        if y < 0 || y >= st.height as i32 || cw < 0 || cw >= st.cols as i32 {
+            return 0;
+        }
+        let mut v = src[(st.src_base + y as u32 * st.src_stride + cw as u32) as usize];
+        v ^= st.inv * 0x0101_0101;
+        let valid = st.width - 4 * cw as u32;
+        if valid < 4 {
+            v &= (1 << (8 * valid)) - 1;
+        }
+        v
+    }
+
+    fn emit(st: &Step, dst: &mut [u32], cw: i32, y: i32, w: u32) {
+        if cw >= st.cols as i32 {
+            return;
+        }
+        let mut v = w ^ (st.inv * 0x0101_0101);
+        let valid = st.width - 4 * cw as u32;
+        if valid < 4 {
+            v &= (1 << (8 * valid)) - 1;
+        }
+        dst[(st.dst_base + y as u32 * st.dst_stride + cw as u32) as usize] = v;
+    }
+
+    /// The pass of `shape` on frame 0 (`st.count` = `shape.band`).
+    pub fn sweep(shape: &Shape, st: &Step, src: &[u32], dst: &mut [u32]) {
+        let (r, run, n) = (shape.radius, shape.run, shape.words());
+        let halo = shape.halo() as i32;
+        let half = half_widths(r);
+        let widths = distinct(r);
+        let (gx, gy) = shape.groups(st.cols, st.rows);
+        for tx in 0..gx * super::GROUP {
+            for ty in 0..gy {
+                let cw0 = (tx * run) as i32;
+                let y0 = ty * st.count;
+                if cw0 >= st.cols as i32 || y0 >= st.rows {
+                    continue;
+                }
+                let y1 = (y0 + st.count).min(st.rows) as i32;
+                let mut acc = vec![vec![0u32; run as usize]; 2 * r as usize];
+                for y in y0 as i32 - r as i32..y1 + r as i32 {
+                    let mut levels = vec![
+                        (0..n)
+                            .map(|q| fetch(st, src, cw0 + q as i32 - halo, y))
+                            .collect::<Vec<u32>>(),
+                    ];
+                    let get = |m: &[u32], pos: u32| {
+                        let at = |q: u32| m.get(q as usize).copied().unwrap_or(0);
+                        let (q, b) = (pos / 4, pos % 4);
+                        if b == 0 {
+                            at(q)
+                        } else {
+                            funnel(at(q), at(q + 1), b)
+                        }
+                    };
+                    for k in 1..=shape.top_level() {
+                        let prev = &levels[k as usize - 1];
+                        let next = (0..n)
+                            .map(|q| max4(prev[q as usize], get(prev, 4 * q + (1 << (k - 1)))))
+                            .collect();
+                        levels.push(next);
+                    }
+                    let chord = |w: u32, j: u32| {
+                        let (k, a, b) = shape.chord(w, j);
+                        let m = &levels[k as usize];
+                        if w == 0 {
+                            get(m, a)
+                        } else {
+                            max4(get(m, a), get(m, b))
+                        }
+                    };
+                    let c: Vec<Vec<u32>> = (0..=r)
+                        .map(|w| {
+                            if widths.contains(&w) {
+                                (0..run).map(|j| chord(w, j)).collect()
+                            } else {
+                                Vec::new()
+                            }
+                        })
+                        .collect();
+                    if y - r as i32 >= y0 as i32 {
+                        for j in 0..run as usize {
+                            let w = max4(acc[0][j], c[half[0] as usize][j]);
+                            emit(st, dst, cw0 + j as i32, y - r as i32, w);
+                        }
+                    }
+                    for i in 0..2 * r as usize {
+                        for j in 0..run as usize {
+                            let ci = c[half[i + 1] as usize][j];
+                            acc[i][j] = if i + 1 < 2 * r as usize {
+                                max4(acc[i + 1][j], ci)
+                            } else {
+                                ci
+                            };
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
