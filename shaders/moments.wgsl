@@ -3,10 +3,12 @@
 // `struct Params` and the constants come from params.wgsl, the wide arithmetic from wide.wgsl,
 // both prepended to this source.
 //
-// A workgroup takes 16 tiles of MOMENT_TILE x MOMENT_TILE pixels of one tile row of frame z:
+// A workgroup takes 16 tiles of MOMENT_TILE x MOMENT_TILE pixels of one tile row of frame z,
+// one thread per tile:
 // 1. per tile, s_kl = sum over object pixels of u'^k v'^l in tile-local coordinates (u', v') in
-//    0..16, in u32: s_kl <= (sum_{i<16} i^k)(sum_{j<16} j^l) <= 487,726,720 < 2^32 (checked by
-//    `moments::tests::tile_sums_fit_u32`);
+//    0..16, in u32, row by row in registers (the row's power sums r_k = sum u'^k, then
+//    s_kl += r_k v'^l): s_kl <= (sum_{i<16} i^k)(sum_{j<16} j^l) <= 487,726,720 < 2^32
+//    (checked by `moments::tests::tile_sums_fit_u32`), and every partial sum is below it;
 // 2. per tile and (p, l), the shift to the frame's column origin x0 = 16 tx:
 //    a_pl = sum_k C(p,k) x0^(p-k) s_kl (Horner in x0), in 4 words;
 // 3. a_pl summed over the workgroup's tiles;
@@ -21,7 +23,7 @@
 
 const GROUP_TILES: u32 = 16u;
 
-var<workgroup> acc: array<atomic<u32>, 448>;
+var<workgroup> acc: array<u32, 448>;
 var<workgroup> part: array<array<u32, 4>, 448>;
 var<workgroup> row: array<array<u32, 4>, 28>;
 
@@ -65,54 +67,68 @@ fn atomic_add_wide(base: u32, v: array<u32, 4>) {
     }
 }
 
-@compute @workgroup_size(16, 16)
-fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
-    let lin = lid.y * 16u + lid.x;
+@compute @workgroup_size(16)
+fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lin: u32) {
     let z = (wid.z + params.first_frame);
-    atomicStore(&acc[lin], 0u);
-    if lin + 256u < GROUP_TILES * MOMENT_COUNT {
-        atomicStore(&acc[lin + 256u], 0u);
-    }
-    workgroupBarrier();
-    // 1. Thread (x, y) sums row x of tile y of the group.
-    let tx = wid.x * GROUP_TILES + lid.y;
-    let vl = lid.x;
-    let v = wid.y * MOMENT_TILE + vl;
-    if tx < params.tiles_x && v < params.height {
-        var s = array<u32, 7>(0u, 0u, 0u, 0u, 0u, 0u, 0u);
-        let row_base = z * params.frame_words + v * params.stride;
-        for (var i = 0u; i < MOMENT_TILE; i++) {
-            let u = tx * MOMENT_TILE + i;
-            if u < params.width && ((mask[row_base + u / 4u] >> (8u * (u % 4u))) & 0xffu) != 0u {
-                var pw = 1u;
+    // 1. Thread t sums tile t of the group, row by row.
+    let tx = wid.x * GROUP_TILES + lin;
+    var s = array<u32, 28>();
+    if tx < params.tiles_x {
+        let words = MOMENT_TILE / 4u;
+        for (var vl = 0u; vl < MOMENT_TILE; vl++) {
+            let v = wid.y * MOMENT_TILE + vl;
+            if v >= params.height {
+                break;
+            }
+            let row_base = z * params.frame_words + v * params.stride;
+            var r = array<u32, 7>(0u, 0u, 0u, 0u, 0u, 0u, 0u);
+            for (var w = 0u; w < words; w++) {
+                let cw = tx * words + w;
+                if cw >= params.stride {
+                    break;
+                }
+                let word = mask[row_base + cw];
+                if word == 0u {
+                    continue;
+                }
+                for (var b = 0u; b < 4u; b++) {
+                    let u = 4u * cw + b;
+                    if u < params.width && ((word >> (8u * b)) & 0xffu) != 0u {
+                        let i = 4u * w + b;
+                        var pw = 1u;
+                        for (var p = 0u; p < 7u; p++) {
+                            r[p] += pw;
+                            pw *= i;
+                        }
+                    }
+                }
+            }
+            if r[0] > 0u {
+                var k = 0u;
                 for (var p = 0u; p < 7u; p++) {
-                    s[p] += pw;
-                    pw *= i;
+                    var vq = 1u;
+                    for (var q = 0u; q < 7u - p; q++) {
+                        s[k] += r[p] * vq;
+                        vq *= vl;
+                        k++;
+                    }
                 }
             }
         }
-        if s[0] > 0u {
-            var k = 0u;
-            for (var p = 0u; p < 7u; p++) {
-                var vq = 1u;
-                for (var q = 0u; q < 7u - p; q++) {
-                    atomicAdd(&acc[lid.y * MOMENT_COUNT + k], s[p] * vq);
-                    vq *= vl;
-                    k++;
-                }
-            }
-        }
+    }
+    for (var k = 0u; k < MOMENT_COUNT; k++) {
+        acc[lin * MOMENT_COUNT + k] = s[k];
     }
     workgroupBarrier();
     // 2. Shift each tile to its column origin.
-    for (var idx = lin; idx < GROUP_TILES * MOMENT_COUNT; idx += 256u) {
+    for (var idx = lin; idx < GROUP_TILES * MOMENT_COUNT; idx += GROUP_TILES) {
         let t = idx / MOMENT_COUNT;
         let pl = moment_pq(idx % MOMENT_COUNT);
         var a = array<u32, 4>(0u, 0u, 0u, 0u);
-        if atomicLoad(&acc[t * MOMENT_COUNT]) > 0u {
+        if acc[t * MOMENT_COUNT] > 0u {
             let x0 = (wid.x * GROUP_TILES + t) * MOMENT_TILE;
             for (var k = 0u; k <= pl.x; k++) {
-                let c = mul32(binomial(pl.x, k), atomicLoad(&acc[t * MOMENT_COUNT + moment_index(k, pl.y)]));
+                let c = mul32(binomial(pl.x, k), acc[t * MOMENT_COUNT + moment_index(k, pl.y)]);
                 a = add4(mul4(a, x0), array<u32, 4>(c.x, c.y, 0u, 0u));
             }
         }
@@ -120,24 +136,24 @@ fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) 
     }
     workgroupBarrier();
     // 3. Sum over the group's tiles.
-    if lin < MOMENT_COUNT {
+    for (var e = lin; e < MOMENT_COUNT; e += GROUP_TILES) {
         var a = array<u32, 4>(0u, 0u, 0u, 0u);
         for (var t = 0u; t < GROUP_TILES; t++) {
-            a = add4(a, part[t * MOMENT_COUNT + lin]);
+            a = add4(a, part[t * MOMENT_COUNT + e]);
         }
-        row[lin] = a;
+        row[e] = a;
     }
     workgroupBarrier();
     // 4. Shift to the row origin and add into the frame's record.
-    if lin < MOMENT_COUNT {
-        let pq = moment_pq(lin);
+    for (var e = lin; e < MOMENT_COUNT; e += GROUP_TILES) {
+        let pq = moment_pq(e);
         let y0 = wid.y * MOMENT_TILE;
         var m = array<u32, 4>(0u, 0u, 0u, 0u);
         for (var l = 0u; l <= pq.y; l++) {
             m = add4(mul4(m, y0), mul4(row[moment_index(pq.x, l)], binomial(pq.y, l)));
         }
         if (m[0] | m[1] | m[2] | m[3]) != 0u {
-            atomic_add_wide(z * RESULT_WORDS + RESULT_MOMENTS + lin * WIDE_WORDS, m);
+            atomic_add_wide(z * RESULT_WORDS + RESULT_MOMENTS + e * WIDE_WORDS, m);
         }
     }
 }
