@@ -67,12 +67,27 @@ fn atomic_add_wide(base: u32, v: array<u32, 4>) {
     }
 }
 
+// Stores s_kl for k = 0..=6 - l of a tile from its two vectors over k.
+fn put_sums(base: u32, l: u32, a: vec4<u32>, b: vec4<u32>) {
+    for (var k = 0u; k + l <= 6u; k++) {
+        acc[base + moment_index(k, l)] = select(b[k & 3u], a[k & 3u], k < 4u);
+    }
+}
+
 @compute @workgroup_size(16)
 fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lin: u32) {
     let z = (wid.z + params.first_frame);
-    // 1. Thread t sums tile t of the group, row by row.
+    // 1. Thread t sums tile t of the group, row by row, in vectors over k (no private arrays,
+    // which a software adapter would keep in memory): r{a,b} = (r_0..r_3), (r_4..r_6, 0) of
+    // the row, s{l}{a,b} = s_kl for k = 0..3, 4..7 (those with k + l <= 6 are moments).
     let tx = wid.x * GROUP_TILES + lin;
-    var s = array<u32, 28>();
+    var s0a = vec4<u32>(); var s0b = vec4<u32>();
+    var s1a = vec4<u32>(); var s1b = vec4<u32>();
+    var s2a = vec4<u32>(); var s2b = vec4<u32>();
+    var s3a = vec4<u32>(); var s3b = vec4<u32>();
+    var s4a = vec4<u32>(); var s4b = vec4<u32>();
+    var s5a = vec4<u32>(); var s5b = vec4<u32>();
+    var s6a = vec4<u32>(); var s6b = vec4<u32>();
     if tx < params.tiles_x {
         let words = MOMENT_TILE / 4u;
         for (var vl = 0u; vl < MOMENT_TILE; vl++) {
@@ -81,7 +96,8 @@ fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_inde
                 break;
             }
             let row_base = z * params.frame_words + v * params.stride;
-            var r = array<u32, 7>(0u, 0u, 0u, 0u, 0u, 0u, 0u);
+            var ra = vec4<u32>();
+            var rb = vec4<u32>();
             for (var w = 0u; w < words; w++) {
                 let cw = tx * words + w;
                 if cw >= params.stride {
@@ -92,33 +108,35 @@ fn moments(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_inde
                     continue;
                 }
                 for (var b = 0u; b < 4u; b++) {
-                    let u = 4u * cw + b;
-                    if u < params.width && ((word >> (8u * b)) & 0xffu) != 0u {
-                        let i = 4u * w + b;
-                        var pw = 1u;
-                        for (var p = 0u; p < 7u; p++) {
-                            r[p] += pw;
-                            pw *= i;
-                        }
-                    }
+                    let on = select(0u, 1u, 4u * cw + b < params.width && ((word >> (8u * b)) & 0xffu) != 0u);
+                    let i = 4u * w + b;
+                    let i2 = i * i;
+                    let i3 = i2 * i;
+                    ra += on * vec4<u32>(1u, i, i2, i3);
+                    rb += on * vec4<u32>(i2 * i2, i2 * i3, i3 * i3, 0u);
                 }
             }
-            if r[0] > 0u {
-                var k = 0u;
-                for (var p = 0u; p < 7u; p++) {
-                    var vq = 1u;
-                    for (var q = 0u; q < 7u - p; q++) {
-                        s[k] += r[p] * vq;
-                        vq *= vl;
-                        k++;
-                    }
-                }
+            if ra.x > 0u {
+                let v2 = vl * vl;
+                let v3 = v2 * vl;
+                s0a += ra; s0b += rb;
+                s1a += ra * vl; s1b += rb * vl;
+                s2a += ra * v2; s2b += rb * v2;
+                s3a += ra * v3; s3b += rb * v3;
+                s4a += ra * (v2 * v2); s4b += rb * (v2 * v2);
+                s5a += ra * (v2 * v3); s5b += rb * (v2 * v3);
+                s6a += ra * (v3 * v3); s6b += rb * (v3 * v3);
             }
         }
     }
-    for (var k = 0u; k < MOMENT_COUNT; k++) {
-        acc[lin * MOMENT_COUNT + k] = s[k];
-    }
+    let base = lin * MOMENT_COUNT;
+    put_sums(base, 0u, s0a, s0b);
+    put_sums(base, 1u, s1a, s1b);
+    put_sums(base, 2u, s2a, s2b);
+    put_sums(base, 3u, s3a, s3b);
+    put_sums(base, 4u, s4a, s4b);
+    put_sums(base, 5u, s5a, s5b);
+    put_sums(base, 6u, s6a, s6b);
     workgroupBarrier();
     // 2. Shift each tile to its column origin.
     for (var idx = lin; idx < GROUP_TILES * MOMENT_COUNT; idx += GROUP_TILES) {
