@@ -318,3 +318,120 @@ pub mod twin {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::{
+        FrameDims, GpuContext,
+        morph::{Buf, Program, Scheme},
+    };
+    use crate::vision::{close, open_mask};
+    use image::GrayImage;
+    use rand::{Rng, SeedableRng};
+
+    /// Runs a program that uses only its input, output and temporary image on the device.
+    fn on_device(ctx: &GpuContext, program: &Program, img: &GrayImage) -> GrayImage {
+        use wgpu::BufferUsages as U;
+        use wgpu::util::DeviceExt;
+        let dims = FrameDims::new(img.width(), img.height());
+        let stride = dims.stride as usize;
+        let mut words = vec![0u32; dims.words() as usize];
+        for (i, &p) in img.as_raw().iter().enumerate() {
+            let (x, y) = (i % img.width() as usize, i / img.width() as usize);
+            words[y * stride + x / 4] |= u32::from(p) << (8 * (x % 4));
+        }
+        let device = ctx.device();
+        let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("input"),
+            contents: bytemuck::cast_slice(&words),
+            usage: U::STORAGE,
+        });
+        let image = |label| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: dims.words() * 4,
+                usage: U::STORAGE | U::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let (tmp, output) = (image("tmp"), image("output"));
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: dims.words() * 4,
+            usage: U::MAP_READ | U::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let resolve = |b: Buf| match b {
+            Buf::Input => &input,
+            Buf::Tmp => &tmp,
+            Buf::Output => &output,
+            other => panic!("a sweep program does not use {other:?}"),
+        };
+        let dispatches = ctx
+            .kernels()
+            .morph
+            .dispatches(ctx, program, "sweep", 0, &resolve);
+        let mut enc = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            for d in &dispatches {
+                d.record(&mut pass, 1);
+            }
+        }
+        enc.copy_buffer_to_buffer(&output, 0, &readback, 0, dims.words() * 4);
+        ctx.queue().submit([enc.finish()]);
+        readback.map_async(wgpu::MapMode::Read, .., |r| r.expect("readback maps"));
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .expect("the device finishes");
+        let view = readback
+            .get_mapped_range(..)
+            .expect("the readback is mapped");
+        let out: Vec<u32> = bytemuck::cast_slice(&view).to_vec();
+        GrayImage::from_fn(img.width(), img.height(), |x, y| {
+            let word = out[y as usize * stride + x as usize / 4];
+            image::Luma([(word >> (8 * (x % 4))) as u8])
+        })
+    }
+
+    /// Both shapes of the generated sweep (a CPU adapter's long strips and a GPU's one word per
+    /// thread), compiled and run on the test adapter, give the closing (thesis 2.2) and the
+    /// speckle opening (docs/reference.md 2.6) of the reference, on sizes that are not
+    /// multiples of a strip, a band or 4, for radii from 1 to the largest the sweep takes.
+    #[test]
+    fn both_shapes_on_the_device_equal_the_reference() {
+        let Some(ctx) = crate::gpu::testing::context() else {
+            return;
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for r in [1, 2, 3, 5, 10, 17, MAX_RADIUS] {
+            for cpu in [true, false] {
+                let (w, h) = (
+                    rng.gen_range(2 * r + 1..2 * r + 90),
+                    rng.gen_range(2 * r + 1..150),
+                );
+                let img = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.r#gen()]));
+                let mask = GrayImage::from_fn(w, h, |_, _| {
+                    image::Luma([if rng.gen_bool(0.6) { 255 } else { 0 }])
+                });
+                let dims = FrameDims::new(w, h);
+                let shape = Shape::new(r, cpu).expect("a sweep radius");
+                let scheme = Scheme::Sweep(shape);
+                let closing = Program::new(&scheme, &dims, None, true);
+                let opening = Program::new(&scheme, &dims, None, false);
+                let what = format!("r = {r}, {w}x{h}, {shape:?}");
+                assert_eq!(
+                    on_device(&ctx, &closing, &img),
+                    close(&img, r),
+                    "closing {what}"
+                );
+                assert_eq!(
+                    on_device(&ctx, &opening, &mask),
+                    open_mask(&mask, r),
+                    "opening {what}"
+                );
+            }
+        }
+    }
+}
