@@ -622,7 +622,7 @@ pub struct Morph {
     transfer: wgpu::ComputePipeline,
     chord_level: wgpu::ComputePipeline,
     chords: wgpu::ComputePipeline,
-    sweeps: Mutex<HashMap<(u32, u32), wgpu::ComputePipeline>>,
+    sweeps: Mutex<HashMap<(u32, u32, u32), wgpu::ComputePipeline>>,
 }
 
 /// Resolves a [`Buf`] to a device buffer.
@@ -641,11 +641,11 @@ impl Morph {
         }
     }
 
-    /// The sweep pipeline of `shape` (its radius and run), compiled once.
+    /// The sweep pipeline of `shape` (its radius, run and group), compiled once.
     fn sweep(&self, ctx: &GpuContext, shape: &Shape) -> wgpu::ComputePipeline {
         let mut cache = self.sweeps.lock().unwrap_or_else(|e| e.into_inner());
         cache
-            .entry((shape.radius, shape.run))
+            .entry((shape.radius, shape.run, shape.group))
             .or_insert_with(|| {
                 let m = ctx.module("sweep.wgsl", &super::sweep::source(shape));
                 ctx.pipeline(&m, "sweep")

@@ -151,7 +151,7 @@ fn shader_constants_match_rust() {
 /// assume, and use 32-bit integers only.
 #[test]
 fn every_generated_sweep_validates() {
-    use gpu::sweep::{GROUP, MAX_RADIUS, Shape};
+    use gpu::sweep::{MAX_RADIUS, Shape};
     let size = std::mem::size_of::<gpu::params::Step>();
     for r in 1..=MAX_RADIUS {
         for cpu in [true, false] {
@@ -169,7 +169,7 @@ fn every_generated_sweep_validates() {
             assert_eq!(module.entry_points.len(), 1, "{name}");
             assert_eq!(
                 module.entry_points[0].workgroup_size,
-                [GROUP, 1, 1],
+                [shape.group, 1, 1],
                 "{name}"
             );
             assert_32_bit(&name, &module);

@@ -18,9 +18,6 @@ use crate::vision::closing::disk_half_widths;
 /// Largest radius done by the sweep (beyond it, `gpu::morph`'s other schemes).
 pub const MAX_RADIUS: u32 = 32;
 
-/// Threads per workgroup, along the strips (`@workgroup_size(GROUP, 1)`).
-pub const GROUP: u32 = 8;
-
 /// The shape of the generated pass: its radius and how much of the frame one thread takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Shape {
@@ -30,26 +27,34 @@ pub struct Shape {
     pub run: u32,
     /// Output rows of one thread (the `count` of the pass's `Step`).
     pub band: u32,
+    /// Threads per workgroup, along the strips (`@workgroup_size(group, 1)`).
+    pub group: u32,
 }
 
 impl Shape {
     /// The shape for disk(`radius`) on an adapter that runs shaders on the CPU (`cpu`: long
-    /// strips, about 200 running maxima per thread, tall bands) or on a GPU (one word per
-    /// thread, 32-row bands); `None` for radius 0 or above [`MAX_RADIUS`].
+    /// strips, at most 192 running-maximum words per thread, 96-row bands, 8 threads per
+    /// workgroup, one SIMD row of a software adapter) or on a GPU (one word per thread, 32-row
+    /// bands, 64 threads per workgroup); `None` for radius 0 or above [`MAX_RADIUS`].
     pub fn new(radius: u32, cpu: bool) -> Option<Self> {
         if radius == 0 || radius > MAX_RADIUS {
             return None;
         }
-        let (run, band) = if cpu {
+        let (run, band, group) = if cpu {
             let mut run = 8;
             while run > 1 && 2 * radius * run > 192 {
                 run /= 2;
             }
-            (run, 96)
+            (run, 96, 8)
         } else {
-            (1, 32)
+            (1, 32, 64)
         };
-        Some(Self { radius, run, band })
+        Some(Self {
+            radius,
+            run,
+            band,
+            group,
+        })
     }
 
     /// Words fetched either side of the strip: the disk reaches `radius` pixels.
@@ -70,7 +75,7 @@ impl Shape {
     /// Workgroups in x and y for `cols` words and `rows` rows.
     pub fn groups(&self, cols: u32, rows: u32) -> (u32, u32) {
         (
-            cols.div_ceil(self.run).div_ceil(GROUP),
+            cols.div_ceil(self.run).div_ceil(self.group),
             rows.div_ceil(self.band),
         )
     }
@@ -98,7 +103,7 @@ fn distinct(r: u32) -> Vec<u32> {
     w
 }
 
-/// WGSL of the pass for `shape` (its radius and run; the band is a uniform): the fixed part of
+/// WGSL of the pass for `shape` (its radius, run and group; the band is a uniform): the fixed part of
 /// `shaders/sweep.wgsl` after `params.wgsl` and `step.wgsl`, then the generated entry point.
 pub fn source(shape: &Shape) -> String {
     use std::fmt::Write;
@@ -111,7 +116,7 @@ pub fn source(shape: &Shape) -> String {
     s.push_str(include_str!("../../shaders/sweep.wgsl"));
     let _ = writeln!(s, "\n// Generated for radius {r}, {run} words per thread.");
     let _ = writeln!(s, "const RADIUS: u32 = {r}u;\nconst RUN: u32 = {run}u;\n");
-    let _ = writeln!(s, "@compute @workgroup_size({GROUP}, 1)");
+    let _ = writeln!(s, "@compute @workgroup_size({}, 1)", shape.group);
     s.push_str("fn sweep(@builtin(global_invocation_id) gid: vec3<u32>) {\n");
     let _ = writeln!(s, "    let cw0 = i32(gid.x * {run}u);");
     s.push_str("    let y0 = gid.y * step.count;\n");
@@ -248,7 +253,7 @@ pub mod twin {
         let half = half_widths(r);
         let widths = distinct(r);
         let (gx, gy) = shape.groups(st.cols, st.rows);
-        for tx in 0..gx * super::GROUP {
+        for tx in 0..gx * shape.group {
             for ty in 0..gy {
                 let cw0 = (tx * run) as i32;
                 let y0 = ty * st.count;
