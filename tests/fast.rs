@@ -14,19 +14,26 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Counts the allocations of the threads that ask for it.
+/// Counts the allocations of the threads that ask for it, each into the counter it names.
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+/// The allocations of a pool's threads, counted apart from [`ALLOCATIONS`] so that tests running
+/// at the same time do not see them.
+static POOL_ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNTING: Cell<Option<&'static AtomicUsize>> = const { Cell::new(None) };
+}
+
+fn count() {
+    if let Some(counter) = COUNTING.try_with(Cell::get).ok().flatten() {
+        counter.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 // SAFETY: forwards every call to the system allocator unchanged.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.try_with(Cell::get).unwrap_or(false) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -35,9 +42,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.try_with(Cell::get).unwrap_or(false) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -49,9 +54,9 @@ static GLOBAL: Counting = Counting;
 /// Allocations made by `f` on this thread.
 fn allocations_in(f: impl FnOnce()) -> usize {
     let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
+    COUNTING.with(|c| c.set(Some(&ALLOCATIONS)));
     f();
-    COUNTING.with(|c| c.set(false));
+    COUNTING.with(|c| c.set(None));
     ALLOCATIONS.load(Ordering::Relaxed) - before
 }
 
@@ -434,4 +439,42 @@ fn a_frame_pool_allocates_nothing_per_frame_in_steady_state() {
     assert_eq!(run(12), 12);
     let n = allocations_in(|| assert_eq!(run(24), 24));
     assert_eq!(n, 0, "allocations on the calling thread over 24 frames");
+}
+
+#[test]
+fn a_frame_pool_whose_workers_read_allocates_nothing_per_frame_on_any_thread() {
+    use ibvs::frames::{FramePool, FrameReader, StreamFormat};
+    use std::num::NonZeroUsize;
+    let img = frame(640, 480, Kind::Object, 12);
+    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
+    };
+    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let data: std::sync::Arc<[u8]> = img.as_raw().repeat(48).into();
+    // Allocations of a run over `frames` frames, on the calling thread and the workers.
+    let mut run = |frames: usize| {
+        let input = std::io::Cursor::new(data.clone());
+        let input = std::io::Read::take(input, (frames * img.as_raw().len()) as u64);
+        let input = std::io::BufReader::new(input);
+        let mut reader = FrameReader::new(input, StreamFormat::Gray8, 640, 480, "data");
+        let before = POOL_ALLOCATIONS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(Some(&POOL_ALLOCATIONS)));
+        let n = pool.run_in_workers(
+            move |buf| {
+                // Every worker counts its allocations from its first read on.
+                COUNTING.with(|c| c.set(Some(&POOL_ALLOCATIONS)));
+                reader.read_into(buf).map_err(|e| e.to_string())
+            },
+            |_, obs| Ok(obs.is_ok()),
+        );
+        COUNTING.with(|c| c.set(None));
+        assert_eq!(n, Ok(frames as u64));
+        POOL_ALLOCATIONS.load(Ordering::SeqCst) - before
+    };
+    // Warm-up: every worker has read and processed frames, every channel slot used once.
+    run(24);
+    let (short, long) = (run(24), run(48));
+    // A run's shared state is allocated once; its frames allocate nothing, on any thread.
+    assert_eq!(short, long, "allocations over 24 and 48 frames");
+    assert!(short <= 1, "{short} allocations in a run of 24 frames");
 }

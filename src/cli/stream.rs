@@ -227,12 +227,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let (width, height) = (args.width, args.height);
-    let stdin = io::stdin();
     // A small buffer: reads of a whole frame bypass it and land in the frame directly.
-    let mut input = BufReader::with_capacity(1 << 14, stdin.lock());
+    let mut reader = FrameReader::new(
+        BufReader::with_capacity(1 << 14, io::stdin()),
+        args.format,
+        width,
+        height,
+        "stdin",
+    );
+    let mut read = move |frame: &mut [u8]| -> anyhow::Result<bool> { Ok(reader.read_into(frame)?) };
     let mut out = io::BufWriter::new(io::stdout().lock());
-    let mut reader = FrameReader::new(&mut input, args.format, width, height, "stdin");
-    let mut read = |frame: &mut [u8]| -> anyhow::Result<bool> { Ok(reader.read_into(frame)?) };
     let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {
             bail!("frame {index}: {e}");
@@ -262,7 +266,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map(|o| o.extractor)
                 .map_err(anyhow::Error::from)
         })?;
-        (pool.run(read, emit)?, pool.backend().to_string())
+        // The workers read the frames themselves, so that each frame is processed on the core
+        // that read it; this thread only writes the lines in frame order.
+        (pool.run_in_workers(read, emit)?, pool.backend().to_string())
     };
     let secs = start.elapsed().as_secs_f64();
     let fps = if secs > 0.0 {

@@ -1,12 +1,16 @@
 //! Frames in parallel: [`FramePool`], the pooled counterpart of
 //! [`FrameProcessor`](super::FrameProcessor). Worker threads, each with its own front end, process
-//! frames concurrently; the caller reads frames in and gets the observations back in frame order.
+//! frames concurrently; the observations come back to the caller in frame order. Frames are read
+//! either by the caller ([`FramePool::run`]) or by the workers themselves, one at a time, each
+//! into its own buffer ([`FramePool::run_in_workers`]), so that a frame is processed on the core
+//! that wrote it.
 //!
-//! Memory is bounded: the pool owns `2 x threads` frame buffers, so at most that many frames are
-//! read ahead of the oldest result not yet handed out. After set-up nothing is allocated per
-//! frame on the calling thread, and the workers allocate what their front end allocates (nothing,
-//! for the fast CPU path): frame buffers move through pre-sized channels and results wait in a
-//! fixed ring until their turn.
+//! Memory is bounded: the pool owns `2 x threads` frame buffers and a ring of `2 x threads`
+//! results, so at most that many frames are read ahead of the oldest result not yet handed out.
+//! After set-up nothing is allocated per frame on the calling thread, and the workers allocate
+//! what their front end (and, with [`FramePool::run_in_workers`], the reader) allocates: nothing,
+//! for the fast CPU path and [`FrameReader`](super::FrameReader). Frame buffers and results move
+//! through pre-sized channels and results wait in a fixed ring until their turn.
 
 use crate::features::ThesisFeatures;
 use crate::vision::{BackendFailure, FeatureExtractor, FrameResult, VisionError, check_size};
@@ -15,7 +19,7 @@ use std::any::Any;
 use std::num::NonZeroUsize;
 use std::panic::{self, AssertUnwindSafe};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 
 use super::Observation;
@@ -23,17 +27,174 @@ use super::Observation;
 /// The most worker threads a pool starts.
 pub const MAX_THREADS: usize = 256;
 
-/// A frame on its way to a worker.
-struct Job {
-    index: u64,
-    frame: GrayImage,
+/// What a frame's worker found, or the panic of its front end or reader.
+type Outcome = Result<Result<FrameResult, VisionError>, Box<dyn Any + Send>>;
+
+/// Work for a worker.
+enum Job {
+    /// A frame the caller read.
+    Frame { index: u64, frame: GrayImage },
+    /// Read frames from a shared reader into `frame` and process them until the reading ends.
+    Read {
+        reading: Arc<dyn SharedRead>,
+        frame: GrayImage,
+    },
 }
 
-/// A frame on its way back, with what its worker found (or the worker's panic).
-struct Done {
-    index: u64,
-    frame: GrayImage,
-    result: Result<Result<FrameResult, VisionError>, Box<dyn Any + Send>>,
+/// A message from a worker.
+// Results travel by value through the pre-sized channel: boxing them would allocate per frame.
+#[allow(clippy::large_enum_variant)]
+enum Done {
+    /// A frame's outcome; `frame` is the caller's buffer, given back ([`Job::Frame`]).
+    Frame {
+        index: u64,
+        frame: Option<GrayImage>,
+        result: Outcome,
+    },
+    /// A worker is done with a [`Job::Read`] and gives its buffer back; it follows the
+    /// worker's last frame.
+    Finished(GrayImage),
+}
+
+/// A reader shared by the workers, behind the type of its closure and error.
+trait SharedRead: Send + Sync {
+    /// Reads the next frame into `frame` once it fits in the ring: `Ok(Some(index))`,
+    /// `Ok(None)` when the reading has ended (input over, a read error, or a stop), `Err` with
+    /// the reader's panic.
+    fn next(&self, frame: &mut [u8]) -> Result<Option<u64>, Box<dyn Any + Send>>;
+}
+
+/// The reader of [`FramePool::run_in_workers`] and its state.
+struct Reading<R, E> {
+    /// Locked for each read, so that frames are read one at a time in index order.
+    input: Mutex<Input<R, E>>,
+    /// How far the caller has emitted; a worker waits on `room` for a frame to fit.
+    gate: Mutex<Gate>,
+    room: Condvar,
+    /// Ring entries: frame `i` is read only once frame `i - slots` is emitted.
+    slots: u64,
+}
+
+struct Input<R, E> {
+    read: R,
+    /// The index of the next frame read.
+    next: u64,
+    /// False once the input ended, failed or panicked.
+    open: bool,
+    failure: Option<E>,
+}
+
+struct Gate {
+    /// Frames emitted so far.
+    emitted: u64,
+    /// The caller stops: no more reads.
+    stop: bool,
+    /// Workers waiting for room.
+    waiting: usize,
+}
+
+/// Locks `m`, also after a panic elsewhere (every holder leaves the state consistent).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+impl<R, E> SharedRead for Reading<R, E>
+where
+    R: FnMut(&mut [u8]) -> Result<bool, E> + Send,
+    E: Send,
+{
+    fn next(&self, frame: &mut [u8]) -> Result<Option<u64>, Box<dyn Any + Send>> {
+        let mut input = lock(&self.input);
+        if !input.open {
+            return Ok(None);
+        }
+        let index = input.next;
+        {
+            let mut gate = lock(&self.gate);
+            while !gate.stop && index - gate.emitted >= self.slots {
+                gate.waiting += 1;
+                gate = self.room.wait(gate).unwrap_or_else(PoisonError::into_inner);
+                gate.waiting -= 1;
+            }
+            if gate.stop {
+                return Ok(None);
+            }
+        }
+        let input = &mut *input;
+        match panic::catch_unwind(AssertUnwindSafe(|| (input.read)(frame))) {
+            Ok(Ok(true)) => {
+                input.next += 1;
+                Ok(Some(index))
+            }
+            Ok(Ok(false)) => {
+                input.open = false;
+                Ok(None)
+            }
+            Ok(Err(e)) => {
+                input.open = false;
+                input.failure = Some(e);
+                Ok(None)
+            }
+            Err(p) => {
+                input.open = false;
+                Err(p)
+            }
+        }
+    }
+}
+
+impl<R, E> Reading<R, E> {
+    /// `emitted` frames are out: room for the workers.
+    fn advance(&self, emitted: u64) {
+        let mut gate = lock(&self.gate);
+        gate.emitted = emitted;
+        if gate.waiting > 0 {
+            self.room.notify_all();
+        }
+    }
+
+    /// No more reads; waiting workers give up.
+    fn stop(&self) {
+        lock(&self.gate).stop = true;
+        self.room.notify_all();
+    }
+}
+
+/// Ends a [`FramePool::run_in_workers`], also when it unwinds: stops the reading and waits
+/// until every worker is done with it and has given its buffer back.
+struct Finish<'a, R, E> {
+    reading: &'a Reading<R, E>,
+    done: &'a Receiver<Done>,
+    free: &'a mut Vec<GrayImage>,
+    /// Workers still in the run.
+    busy: usize,
+}
+
+impl<R, E> Finish<'_, R, E> {
+    /// The next message of a worker in the run; `None` when all are done.
+    fn recv(&mut self) -> Option<(u64, Outcome)> {
+        while self.busy > 0 {
+            match self
+                .done
+                .recv()
+                .expect("the frame workers outlive the pool")
+            {
+                Done::Frame { index, result, .. } => return Some((index, result)),
+                Done::Finished(frame) => {
+                    self.free.push(frame);
+                    self.busy -= 1;
+                }
+            }
+        }
+        None
+    }
+}
+
+impl<R, E> Drop for Finish<'_, R, E> {
+    fn drop(&mut self) {
+        self.reading.stop();
+        while self.recv().is_some() {}
+    }
 }
 
 /// Processes `width x height` frames on several threads, with results in frame order.
@@ -41,8 +202,9 @@ struct Done {
 /// Each worker thread makes its own [`FeatureExtractor`] with the factory given to
 /// [`FramePool::new`] (so the extractor need not be `Send`). [`FramePool::run`] reads frames
 /// into free buffers, hands them to the workers and passes each frame's [`Observation`] to the
-/// caller in the order the frames were read. The principal point defaults to the image centre,
-/// as [`FrameProcessor`](super::FrameProcessor)'s.
+/// caller in the order the frames were read; [`FramePool::run_in_workers`] has the workers read
+/// the frames. The principal point defaults to the image centre, as
+/// [`FrameProcessor`](super::FrameProcessor)'s.
 ///
 /// ```
 /// use ibvs::fast::FastExtractor;
@@ -118,7 +280,9 @@ impl FramePool {
         }
         let slots = 2 * threads;
         let (jobs, job_rx) = sync_channel::<Job>(slots);
-        let (done_tx, done) = sync_channel::<Done>(slots);
+        // Room for every result in flight and every worker's end of a run: no worker ever waits
+        // to send.
+        let (done_tx, done) = sync_channel::<Done>(slots + threads);
         let (ready_tx, ready) = sync_channel::<Result<String, E>>(threads);
         let job_rx = Arc::new(Mutex::new(job_rx));
         let make = Arc::new(make);
@@ -220,7 +384,7 @@ impl FramePool {
             {
                 match read(&mut frame) {
                     Ok(true) => {
-                        let job = Job {
+                        let job = Job::Frame {
                             index: next_read,
                             frame,
                         };
@@ -245,17 +409,24 @@ impl FramePool {
             if in_flight == 0 {
                 break;
             }
-            let done = self
+            let Done::Frame {
+                index,
+                frame: Some(frame),
+                result,
+            } = self
                 .done
                 .recv()
-                .expect("the frame workers outlive the pool");
+                .expect("the frame workers outlive the pool")
+            else {
+                unreachable!("only frames of this run are in flight")
+            };
             in_flight -= 1;
-            self.free.push(done.frame);
-            let result = done.result.unwrap_or_else(|p| panic::resume_unwind(p));
+            self.free.push(frame);
+            let result = result.unwrap_or_else(|p| panic::resume_unwind(p));
             if !emitting {
                 continue;
             }
-            self.ring[(done.index % slots) as usize] = Some(result);
+            self.ring[(index % slots) as usize] = Some(result);
             while let Some(r) = self.ring[(next_emit % slots) as usize].take() {
                 let obs = r.map(|r| self.observation(r));
                 match emit(next_emit, obs) {
@@ -280,18 +451,153 @@ impl FramePool {
         }
     }
 
-    fn observation(&self, r: FrameResult) -> Observation {
-        let features = ThesisFeatures::from_raw(&r.moments, self.principal.0, self.principal.1);
-        Observation {
-            sum: r.sum,
-            threshold: r.threshold,
-            moments: r.moments,
-            features,
+    /// Processes frames as [`FramePool::run`] does, but the workers call `read` themselves:
+    /// each worker in turn takes `read` under a lock, reads the next frame into its own buffer
+    /// and processes it on its own thread, so a frame stays in the cache of the core that read
+    /// it and only the small result goes back to the calling thread, which passes it to `emit`.
+    ///
+    /// `read` is therefore `Send + 'static` and is called on the worker threads, one call at a
+    /// time, in frame order; it is dropped when the run ends. `emit` runs on the calling thread,
+    /// with the frames in order and the same contract as [`FramePool::run`]'s: `Ok(false)`
+    /// stops early, an error of either stops the run (after a failed read, every frame read
+    /// before it is still emitted) and is returned, an error of `emit` before one of `read`;
+    /// a panic of the front end or of `read` is resumed on the calling thread once every worker
+    /// has left the run. No frame is read more than `2 x threads` ahead of the oldest not yet
+    /// emitted, and the pool stays usable.
+    ///
+    /// ```
+    /// use ibvs::fast::FastExtractor;
+    /// use ibvs::frames::{FramePool, FrameReader, StreamFormat};
+    /// use ibvs::vision::{FeatureExtractor, Params, VisionError};
+    /// use std::num::NonZeroUsize;
+    ///
+    /// let (w, h) = (80u32, 60u32);
+    /// let params = Params { radius: 0, speckle_radius: 0, ..Params::default() };
+    /// let make = move || -> Result<Box<dyn FeatureExtractor>, VisionError> {
+    ///     Ok(Box::new(FastExtractor::new(w, h, params)))
+    /// };
+    /// let mut pool = FramePool::new(NonZeroUsize::new(3).unwrap(), w, h, make).unwrap();
+    /// // Six raw frames: a dark 10 x (k + 1) rectangle on a bright background.
+    /// let mut data = Vec::new();
+    /// for k in 0..6 {
+    ///     data.extend((0..w * h).map(|i| if i % w < 10 && i / w <= k { 20u8 } else { 200 }));
+    /// }
+    /// let mut reader = FrameReader::new(std::io::Cursor::new(data), StreamFormat::Gray8, w, h, "data");
+    /// let mut areas = Vec::new();
+    /// let n = pool
+    ///     .run_in_workers(
+    ///         move |frame| reader.read_into(frame).map_err(|e| e.to_string()),
+    ///         |index, obs| {
+    ///             areas.push((index, obs.map_err(|e| e.to_string())?.moments.area()));
+    ///             Ok(true)
+    ///         },
+    ///     )
+    ///     .unwrap();
+    /// assert_eq!(n, 6);
+    /// assert_eq!(areas, [(0, 10), (1, 20), (2, 30), (3, 40), (4, 50), (5, 60)]);
+    /// ```
+    pub fn run_in_workers<R, E>(
+        &mut self,
+        read: R,
+        mut emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+    ) -> Result<u64, E>
+    where
+        R: FnMut(&mut [u8]) -> Result<bool, E> + Send + 'static,
+        E: Send + 'static,
+    {
+        let slots = self.ring.len() as u64;
+        let reading = Arc::new(Reading {
+            input: Mutex::new(Input {
+                read,
+                next: 0,
+                open: true,
+                failure: None,
+            }),
+            gate: Mutex::new(Gate {
+                emitted: 0,
+                stop: false,
+                waiting: 0,
+            }),
+            room: Condvar::new(),
+            slots,
+        });
+        let threads = self.workers.len();
+        let jobs = self
+            .jobs
+            .as_ref()
+            .expect("the frame workers outlive the pool");
+        for _ in 0..threads {
+            let frame = self.free.pop().expect("a free buffer for each worker");
+            let reading = reading.clone() as Arc<dyn SharedRead>;
+            jobs.send(Job::Read { reading, frame })
+                .expect("the frame workers outlive the pool");
         }
+        let (principal, ring) = (self.principal, &mut self.ring);
+        let mut finish = Finish {
+            reading: &*reading,
+            done: &self.done,
+            free: &mut self.free,
+            busy: threads,
+        };
+        let mut next_emit = 0u64;
+        let mut failure = None;
+        while let Some((index, result)) = finish.recv() {
+            let result = result.unwrap_or_else(|p| panic::resume_unwind(p));
+            if failure.is_some() {
+                continue;
+            }
+            ring[(index % slots) as usize] = Some(result);
+            let before = next_emit;
+            while let Some(r) = ring[(next_emit % slots) as usize].take() {
+                let obs = r.map(|r| observation(principal, r));
+                match emit(next_emit, obs) {
+                    Ok(true) => next_emit += 1,
+                    stop => {
+                        reading.stop();
+                        ring.iter_mut().for_each(|r| *r = None);
+                        match stop {
+                            Err(e) => failure = Some(Err(e)),
+                            _ => {
+                                next_emit += 1;
+                                failure = Some(Ok(()));
+                            }
+                        }
+                        break;
+                    }
+                }
+            }
+            if next_emit != before && failure.is_none() {
+                reading.advance(next_emit);
+            }
+        }
+        drop(finish);
+        match failure {
+            Some(Err(e)) => Err(e),
+            Some(Ok(())) => Ok(next_emit),
+            None => match lock(&reading.input).failure.take() {
+                Some(e) => Err(e),
+                None => Ok(next_emit),
+            },
+        }
+    }
+
+    fn observation(&self, r: FrameResult) -> Observation {
+        observation(self.principal, r)
     }
 }
 
-/// A worker's loop: takes frames until the pool closes its channel.
+/// The observation of a frame result, with the features about `principal`.
+fn observation(principal: (f64, f64), r: FrameResult) -> Observation {
+    let features = ThesisFeatures::from_raw(&r.moments, principal.0, principal.1);
+    Observation {
+        sum: r.sum,
+        threshold: r.threshold,
+        moments: r.moments,
+        features,
+    }
+}
+
+/// A worker's loop: takes work until the pool closes its channel, or its front end panics.
 fn work(
     extractor: &mut dyn FeatureExtractor,
     jobs: &Mutex<Receiver<Job>>,
@@ -302,21 +608,64 @@ fn work(
             let Ok(rx) = jobs.lock() else { return };
             rx.recv()
         };
-        let Ok(Job { index, frame }) = job else {
-            return;
+        let alive = match job {
+            Err(_) => return,
+            Ok(Job::Frame { index, frame }) => {
+                let result = panic::catch_unwind(AssertUnwindSafe(|| extractor.extract(&frame)));
+                let panicked = result.is_err();
+                let frame = Some(frame);
+                let sent = done.send(Done::Frame {
+                    index,
+                    frame,
+                    result,
+                });
+                sent.is_ok() && !panicked
+            }
+            Ok(Job::Read { reading, mut frame }) => {
+                let alive = read_and_extract(extractor, &*reading, &mut frame, done);
+                drop(reading);
+                done.send(Done::Finished(frame)).is_ok() && alive
+            }
         };
-        let result = panic::catch_unwind(AssertUnwindSafe(|| extractor.extract(&frame)));
-        let panicked = result.is_err();
-        if done
-            .send(Done {
-                index,
-                frame,
-                result,
-            })
-            .is_err()
-            || panicked
-        {
+        if !alive {
             return;
+        }
+    }
+}
+
+/// Reads frames from `reading` into `frame` and processes them until the reading ends; false
+/// after a panic of the front end or when the pool is gone.
+fn read_and_extract(
+    extractor: &mut dyn FeatureExtractor,
+    reading: &dyn SharedRead,
+    frame: &mut GrayImage,
+    done: &SyncSender<Done>,
+) -> bool {
+    loop {
+        let (index, result) = match reading.next(frame) {
+            Ok(None) => return true,
+            Ok(Some(index)) => (
+                index,
+                panic::catch_unwind(AssertUnwindSafe(|| extractor.extract(frame))),
+            ),
+            // The reader panicked: the caller resumes it, and this front end is still sound.
+            Err(p) => {
+                let sent = done.send(Done::Frame {
+                    index: 0,
+                    frame: None,
+                    result: Err(p),
+                });
+                return sent.is_ok();
+            }
+        };
+        let panicked = result.is_err();
+        let sent = done.send(Done::Frame {
+            index,
+            frame: None,
+            result,
+        });
+        if sent.is_err() || panicked {
+            return false;
         }
     }
 }
@@ -326,6 +675,227 @@ impl Drop for FramePool {
         drop(self.jobs.take());
         for w in self.workers.drain(..) {
             let _ = w.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::Stages;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// Emitted frames: `(index, sum, threshold)`.
+    type Seen = Vec<(u64, u64, u8)>;
+
+    const W: u32 = 16;
+    const H: u32 = 4;
+
+    /// Frame `k`: its index in the first 8 bytes, then bytes derived from it.
+    fn fill(k: u64, frame: &mut [u8]) {
+        frame[..8].copy_from_slice(&k.to_le_bytes());
+        for (i, px) in frame[8..].iter_mut().enumerate() {
+            *px = (k as usize * 7 + i * 13) as u8;
+        }
+    }
+
+    /// Frame `k`'s sum, as [`Probe`] finds it.
+    fn sum_of(k: u64) -> u64 {
+        let mut frame = vec![0u8; (W * H) as usize];
+        fill(k, &mut frame);
+        frame.iter().map(|&p| u64::from(p)).sum()
+    }
+
+    /// A front end that sums the pixels, takes a frame-dependent while (so that frames finish
+    /// out of order) and panics on the frame `panic_at`.
+    struct Probe {
+        panic_at: Option<u64>,
+    }
+
+    impl FeatureExtractor for Probe {
+        fn name(&self) -> &str {
+            "probe"
+        }
+        fn extract(&mut self, frame: &GrayImage) -> Result<FrameResult, VisionError> {
+            let k = u64::from_le_bytes(frame.as_raw()[..8].try_into().unwrap());
+            if Some(k) == self.panic_at {
+                panic!("probe panics on frame {k}");
+            }
+            std::thread::sleep(std::time::Duration::from_micros((k * 37) % 5 * 50));
+            Ok(FrameResult {
+                sum: frame.as_raw().iter().map(|&p| u64::from(p)).sum(),
+                threshold: (k % 7) as u8,
+                moments: Default::default(),
+            })
+        }
+        fn stages(&mut self, _: &GrayImage) -> Result<Stages, VisionError> {
+            unimplemented!()
+        }
+    }
+
+    fn pool(threads: usize, panic_at: Option<u64>) -> FramePool {
+        let make = move || -> Result<Box<dyn FeatureExtractor>, VisionError> {
+            Ok(Box::new(Probe { panic_at }))
+        };
+        FramePool::new(NonZeroUsize::new(threads).unwrap(), W, H, make).unwrap()
+    }
+
+    /// A reader of `n` frames that fails at frame `fail_at` and checks that no frame is read
+    /// more than the ring's size ahead of the frames emitted.
+    fn reader(
+        n: u64,
+        fail_at: Option<u64>,
+        slots: u64,
+        emitted: Arc<AtomicU64>,
+    ) -> impl FnMut(&mut [u8]) -> Result<bool, String> + Send + 'static {
+        let mut k = 0u64;
+        move |frame| {
+            assert!(
+                k - emitted.load(Ordering::SeqCst) < slots,
+                "frame {k} read too far ahead"
+            );
+            if Some(k) == fail_at {
+                return Err(format!("read error at {k}"));
+            }
+            if k == n {
+                return Ok(false);
+            }
+            fill(k, frame);
+            k += 1;
+            Ok(true)
+        }
+    }
+
+    /// `run_in_workers` over `n` frames; the emitted `(index, sum, threshold)` and the outcome.
+    fn run_workers(
+        pool: &mut FramePool,
+        n: u64,
+        fail_at: Option<u64>,
+        stop_at: Option<u64>,
+        emit_fails_at: Option<u64>,
+    ) -> (Seen, Result<u64, String>) {
+        let emitted = Arc::new(AtomicU64::new(0));
+        let read = reader(n, fail_at, 2 * pool.threads() as u64, emitted.clone());
+        let mut seen = Vec::new();
+        let r = pool.run_in_workers(read, |i, obs| {
+            if Some(i) == emit_fails_at {
+                return Err(format!("emit error at {i}"));
+            }
+            let o = obs.map_err(|e| e.to_string())?;
+            seen.push((i, o.sum, o.threshold));
+            emitted.fetch_add(1, Ordering::SeqCst);
+            if i % 5 == 0 {
+                std::thread::sleep(std::time::Duration::from_micros(300));
+            }
+            Ok(Some(i) != stop_at)
+        });
+        (seen, r)
+    }
+
+    fn expected(n: u64) -> Seen {
+        (0..n).map(|k| (k, sum_of(k), (k % 7) as u8)).collect()
+    }
+
+    #[test]
+    fn workers_that_read_give_every_frame_in_order() {
+        for threads in [1, 2, 3, 8] {
+            let mut pool = pool(threads, None);
+            for n in [0, 1, 5, 40] {
+                let (seen, r) = run_workers(&mut pool, n, None, None, None);
+                assert_eq!(r, Ok(n), "{threads} threads, {n} frames");
+                assert_eq!(seen, expected(n), "{threads} threads, {n} frames");
+            }
+            // The caller-read path on the same pool gives the same.
+            let mut k = 0u64;
+            let mut seen = Vec::new();
+            let r = pool.run(
+                |frame| {
+                    if k == 40 {
+                        return Ok::<_, ()>(false);
+                    }
+                    fill(k, frame);
+                    k += 1;
+                    Ok(true)
+                },
+                |i, obs| {
+                    let o = obs.unwrap();
+                    seen.push((i, o.sum, o.threshold));
+                    Ok(true)
+                },
+            );
+            assert_eq!(r, Ok(40));
+            assert_eq!(seen, expected(40), "{threads} threads, caller reads");
+        }
+    }
+
+    #[test]
+    fn a_read_error_comes_after_every_frame_before_it() {
+        for threads in [1, 2, 3, 8] {
+            let mut pool = pool(threads, None);
+            let (seen, r) = run_workers(&mut pool, 40, Some(17), None, None);
+            assert_eq!(r, Err("read error at 17".to_string()), "{threads} threads");
+            assert_eq!(seen, expected(17), "{threads} threads");
+            // The pool stays usable.
+            let (seen, r) = run_workers(&mut pool, 9, None, None, None);
+            assert_eq!((seen, r), (expected(9), Ok(9)), "{threads} threads, again");
+        }
+    }
+
+    #[test]
+    fn emit_stops_early_or_fails_and_the_pool_stays_usable() {
+        for threads in [1, 2, 3, 8] {
+            let mut pool = pool(threads, None);
+            let (seen, r) = run_workers(&mut pool, 40, None, Some(11), None);
+            assert_eq!(r, Ok(12), "{threads} threads");
+            assert_eq!(seen, expected(12), "{threads} threads");
+            // An emit error wins over a later read error.
+            let (seen, r) = run_workers(&mut pool, 40, Some(30), None, Some(6));
+            assert_eq!(r, Err("emit error at 6".to_string()), "{threads} threads");
+            assert_eq!(seen, expected(6), "{threads} threads");
+            let (seen, r) = run_workers(&mut pool, 13, None, None, None);
+            assert_eq!(
+                (seen, r),
+                (expected(13), Ok(13)),
+                "{threads} threads, again"
+            );
+        }
+    }
+
+    #[test]
+    fn a_panic_of_a_worker_or_of_the_reader_reaches_the_caller() {
+        for threads in [1, 2, 3] {
+            let mut p = pool(threads, Some(9));
+            let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+                run_workers(&mut p, 40, None, None, None)
+            }));
+            let message = caught.unwrap_err();
+            assert_eq!(
+                message.downcast_ref::<String>().map(String::as_str),
+                Some("probe panics on frame 9")
+            );
+            drop(p);
+
+            let mut p = pool(threads, None);
+            let mut k = 0u64;
+            let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+                p.run_in_workers(
+                    move |frame| {
+                        assert!(k < 5, "reader panics on frame {k}");
+                        fill(k, frame);
+                        k += 1;
+                        Ok::<_, String>(true)
+                    },
+                    |_, _| Ok(true),
+                )
+            }));
+            assert!(caught.is_err());
+            // The reader's panic left every worker sound.
+            let (seen, r) = run_workers(&mut p, 20, None, None, None);
+            assert_eq!(
+                (seen, r),
+                (expected(20), Ok(20)),
+                "{threads} threads, again"
+            );
         }
     }
 }
