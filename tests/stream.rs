@@ -297,6 +297,38 @@ fn several_threads_report_every_frame_before_a_truncated_one() {
 }
 
 #[test]
+fn several_threads_read_pgm_frames_in_order_up_to_a_bad_header() {
+    let frames = mixed_frames(20);
+    let mut data: Vec<u8> = frames.iter().flat_map(pgm).collect();
+    let args = size_args();
+    let run = |threads: &str, data: &[u8]| {
+        let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+        a.extend(["--backend", "cpu", "--format", "pgm", "--threads", threads]);
+        stream(&a, data)
+    };
+    let one = run("1", &data);
+    assert!(
+        one.status.success(),
+        "{}",
+        String::from_utf8_lossy(&one.stderr)
+    );
+    assert_eq!(lines(&one).len(), 20);
+    // Frame 20 has a bad magic: the 20 before it are written, then the error.
+    data.extend_from_slice(b"P6\n64 48\n255\n");
+    for threads in ["2", "3", "8"] {
+        let many = run(threads, &data);
+        assert!(!many.status.success(), "--threads {threads}");
+        assert_eq!(
+            String::from_utf8_lossy(&many.stdout),
+            String::from_utf8_lossy(&one.stdout),
+            "--threads {threads}"
+        );
+        let err = String::from_utf8_lossy(&many.stderr);
+        assert!(err.contains("frame 20 on stdin"), "stderr: {err}");
+    }
+}
+
+#[test]
 fn zero_threads_is_a_clear_error() {
     let args = size_args();
     let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
