@@ -506,6 +506,8 @@ impl FramePool {
         E: Send + 'static,
     {
         let slots = self.ring.len() as u64;
+        // A run that unwound (a panic resumed here) may have left results behind.
+        self.ring.iter_mut().for_each(|r| *r = None);
         let reading = Arc::new(Reading {
             input: Mutex::new(Input {
                 read,
