@@ -730,8 +730,11 @@ mod tests {
                 moments: Default::default(),
             })
         }
+        /// The probe keeps no stage images: the pool never asks for them.
         fn stages(&mut self, _: &GrayImage) -> Result<Stages, VisionError> {
-            unimplemented!()
+            Err(VisionError::Backend(BackendFailure::message(
+                "the probe front end keeps no stage images",
+            )))
         }
     }
 
