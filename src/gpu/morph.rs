@@ -2,10 +2,11 @@
 //! (docs/reference.md 2.6) as programs of passes, and [`twin`], the CPU twin of every entry
 //! point, which runs the same programs on the same words.
 //!
-//! A radius is done by one of three [`Scheme`]s: the identity (`r = 0` once clamped by
-//! [`effective_radius`]), the Minkowski factors of [`disk_decomposition`] (about 20 max
-//! operations per pixel at `r = 10`), or, where that gives none, the disk's chords from a
-//! sparse table per row (O(r) per pixel).
+//! A radius is done by one of four [`Scheme`]s: the identity (`r = 0` once clamped by
+//! [`effective_radius`]), for radii up to [`super::sweep::MAX_RADIUS`] the generated one-pass
+//! sweep of [`super::sweep`] (about 10 max operations per pixel at `r = 10`), else the
+//! Minkowski factors of [`disk_decomposition`] (about 20), or, where that gives none, the
+//! disk's chords from a sparse table per row (O(r) per pixel).
 
 use super::{FrameDims, GpuContext, params::Step, sweep::Shape};
 use crate::vision::closing::{disk_half_widths, effective_radius};
@@ -885,19 +886,33 @@ pub mod twin {
         }
     }
 
+    /// A frame in the device's strided layout: rows of whole words, 4 pixels each, the bytes
+    /// past a row's end 0.
+    pub fn pack(img: &GrayImage) -> Vec<u32> {
+        let dims = FrameDims::new(img.width(), img.height());
+        let (w, stride) = (img.width() as usize, dims.stride as usize);
+        let mut words = vec![0u32; dims.words() as usize];
+        for (i, &p) in img.as_raw().iter().enumerate() {
+            let (x, y) = (i % w, i / w);
+            words[y * stride + x / 4] |= u32::from(p) << (8 * (x % 4));
+        }
+        words
+    }
+
+    /// The `width` x `height` frame held by strided `words` (the inverse of [`pack`]).
+    pub fn unpack(words: &[u32], width: u32, height: u32) -> GrayImage {
+        let stride = FrameDims::new(width, height).stride as usize;
+        GrayImage::from_fn(width, height, |x, y| {
+            let word = words[y as usize * stride + x as usize / 4];
+            image::Luma([(word >> (8 * (x % 4))) as u8])
+        })
+    }
+
     /// Runs a program on one frame, with zero-initialised buffers of the sizes the extractor
     /// allocates.
     pub fn run(program: &Program, pad_words: usize, img: &GrayImage) -> GrayImage {
-        let dims = FrameDims::new(img.width(), img.height());
-        let words = dims.words() as usize;
-        let mut input = vec![0u32; words];
-        let (w, h) = (dims.width as usize, dims.height as usize);
-        let stride = dims.stride as usize;
-        for y in 0..h {
-            for x in 0..w {
-                input[y * stride + x / 4] |= u32::from(img.as_raw()[y * w + x]) << (8 * (x % 4));
-            }
-        }
+        let words = FrameDims::new(img.width(), img.height()).words() as usize;
+        let input = pack(img);
         let mut bufs: Vec<(Buf, Vec<u32>)> = vec![
             (Buf::Input, input),
             (Buf::Output, vec![0; words]),
@@ -961,11 +976,7 @@ pub mod twin {
                 }
             }
         }
-        let out = take(&mut bufs, Buf::Output);
-        GrayImage::from_fn(img.width(), img.height(), |x, y| {
-            let word = out[y as usize * stride + x as usize / 4];
-            image::Luma([(word >> (8 * (x % 4))) as u8])
-        })
+        unpack(&take(&mut bufs, Buf::Output), img.width(), img.height())
     }
 }
 

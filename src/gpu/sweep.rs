@@ -89,27 +89,24 @@ impl Shape {
     }
 }
 
-/// Half width of the chord each running maximum takes from a source row: `half[i]` for the row
-/// `i - r` below the output row (the disk is symmetric), `i` in `0..=2r`.
-fn half_widths(r: u32) -> Vec<u32> {
-    disk_half_widths(r)
-}
-
 /// The distinct half widths of disk(`r`), ascending.
 fn distinct(r: u32) -> Vec<u32> {
-    let mut w = half_widths(r);
+    let mut w = disk_half_widths(r);
     w.sort_unstable();
     w.dedup();
     w
 }
 
-/// WGSL of the pass for `shape` (its radius, run and group; the band is a uniform): the fixed part of
-/// `shaders/sweep.wgsl` after `params.wgsl` and `step.wgsl`, then the generated entry point.
+/// WGSL of the pass for `shape` (its radius, run and group; the band is a uniform): the fixed
+/// part `shaders/sweep.wgsl` after `params.wgsl` and `step.wgsl`, then the generated entry
+/// point.
 pub fn source(shape: &Shape) -> String {
     use std::fmt::Write;
     let (r, run, halo, n) = (shape.radius, shape.run, shape.halo(), shape.words());
     let top = shape.top_level();
-    let half = half_widths(r);
+    // Running maximum i takes, from each source row, the chord of half width half[i] (that of
+    // the row i - r below its output row; the disk is symmetric).
+    let half = disk_half_widths(r);
     let mut s = String::new();
     s.push_str(include_str!("../../shaders/params.wgsl"));
     s.push_str(include_str!("../../shaders/step.wgsl"));
@@ -213,9 +210,10 @@ pub mod twin {
     //! `shaders/sweep.wgsl` with its generated entry point, on the CPU: the same fetches,
     //! table levels, chords and running maxima, thread by thread.
 
-    use super::{Shape, distinct, half_widths};
+    use super::{Shape, distinct};
     use crate::gpu::morph::twin::max4;
     use crate::gpu::params::Step;
+    use crate::vision::closing::disk_half_widths;
 
     fn funnel(lo: u32, hi: u32, s: u32) -> u32 {
         (lo >> (8 * s)) | (hi << (32 - 8 * s))
@@ -250,7 +248,7 @@ pub mod twin {
     pub fn sweep(shape: &Shape, st: &Step, src: &[u32], dst: &mut [u32]) {
         let (r, run, n) = (shape.radius, shape.run, shape.words());
         let halo = shape.halo() as i32;
-        let half = half_widths(r);
+        let half = disk_half_widths(r);
         let widths = distinct(r);
         let (gx, gy) = shape.groups(st.cols, st.rows);
         for tx in 0..gx * shape.group {
@@ -329,7 +327,7 @@ mod tests {
     use super::*;
     use crate::gpu::{
         FrameDims, GpuContext,
-        morph::{Buf, Program, Scheme},
+        morph::{Buf, Program, Scheme, twin as morph_twin},
     };
     use crate::vision::{close, open_mask};
     use image::GrayImage;
@@ -340,12 +338,7 @@ mod tests {
         use wgpu::BufferUsages as U;
         use wgpu::util::DeviceExt;
         let dims = FrameDims::new(img.width(), img.height());
-        let stride = dims.stride as usize;
-        let mut words = vec![0u32; dims.words() as usize];
-        for (i, &p) in img.as_raw().iter().enumerate() {
-            let (x, y) = (i % img.width() as usize, i / img.width() as usize);
-            words[y * stride + x / 4] |= u32::from(p) << (8 * (x % 4));
-        }
+        let words = morph_twin::pack(img);
         let device = ctx.device();
         let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("input"),
@@ -393,11 +386,7 @@ mod tests {
         let view = readback
             .get_mapped_range(..)
             .expect("the readback is mapped");
-        let out: Vec<u32> = bytemuck::cast_slice(&view).to_vec();
-        GrayImage::from_fn(img.width(), img.height(), |x, y| {
-            let word = out[y as usize * stride + x as usize / 4];
-            image::Luma([(word >> (8 * (x % 4))) as u8])
-        })
+        morph_twin::unpack(bytemuck::cast_slice(&view), img.width(), img.height())
     }
 
     /// Both shapes of the generated sweep (a CPU adapter's long strips and a GPU's one word per
