@@ -20,6 +20,8 @@ static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 /// The allocations of a pool's threads, counted apart from [`ALLOCATIONS`] so that tests running
 /// at the same time do not see them.
 static POOL_ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+/// The same, for the pool reading a file by position.
+static FILE_POOL_ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 thread_local! {
     static COUNTING: Cell<Option<&'static AtomicUsize>> = const { Cell::new(None) };
 }
@@ -452,9 +454,9 @@ fn a_frame_pool_whose_workers_read_allocates_nothing_per_frame_on_any_thread() {
     let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
     let data: std::sync::Arc<[u8]> = img.as_raw().repeat(48).into();
     // Allocations of a run over `frames` frames, on the calling thread and the workers.
-    let mut run = |frames: usize| {
+    let mut run = |frames: u64| {
         let input = std::io::Cursor::new(data.clone());
-        let input = std::io::Read::take(input, (frames * img.as_raw().len()) as u64);
+        let input = std::io::Read::take(input, frames * img.as_raw().len() as u64);
         let input = std::io::BufReader::new(input);
         let mut reader = FrameReader::new(input, StreamFormat::Gray8, 640, 480, "data");
         let before = POOL_ALLOCATIONS.load(Ordering::SeqCst);
@@ -468,13 +470,65 @@ fn a_frame_pool_whose_workers_read_allocates_nothing_per_frame_on_any_thread() {
             |_, obs| Ok(obs.is_ok()),
         );
         COUNTING.with(|c| c.set(None));
-        assert_eq!(n, Ok(frames as u64));
+        assert_eq!(n, Ok(frames));
         POOL_ALLOCATIONS.load(Ordering::SeqCst) - before
     };
     // Warm-up: every worker has read and processed frames, every channel slot used once.
     run(24);
-    let (short, long) = (run(24), run(48));
-    // A run's shared state is allocated once; its frames allocate nothing, on any thread.
-    assert_eq!(short, long, "allocations over 24 and 48 frames");
-    assert!(short <= 1, "{short} allocations in a run of 24 frames");
+    assert_no_allocation_per_frame(run);
+}
+
+/// A run's shared state is allocated once and its frames allocate nothing, on any thread:
+/// runs over 24 and 48 frames allocate the same, at most once. A worker's first wait on a
+/// channel, which may come in any run, allocates once in that thread's life; so a pair of
+/// runs is measured again, up to three times, before the difference counts.
+fn assert_no_allocation_per_frame(mut run: impl FnMut(u64) -> usize) {
+    let mut pairs = Vec::new();
+    for _ in 0..3 {
+        let (short, long) = (run(24), run(48));
+        pairs.push((short, long));
+        if short == long && short <= 1 {
+            return;
+        }
+    }
+    panic!("allocations over runs of 24 and 48 frames, three pairs: {pairs:?}");
+}
+
+#[test]
+fn a_frame_pool_reading_a_file_by_position_allocates_nothing_per_frame_on_any_thread() {
+    use ibvs::frames::{FrameFile, FramePool};
+    use std::io::Write;
+    use std::num::NonZeroUsize;
+    let img = frame(640, 480, Kind::Object, 12);
+    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
+    };
+    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let mut file = tempfile::tempfile().unwrap();
+    file.write_all(&img.as_raw().repeat(48)).unwrap();
+    std::io::Seek::rewind(&mut file).unwrap();
+    let file = std::sync::Arc::new(FrameFile::new(file, 640, 480, "frames").unwrap().unwrap());
+    // Allocations of a run over the first `frames` frames, on the calling thread and the
+    // workers.
+    let mut run = |frames: u64| {
+        let file = file.clone();
+        let before = FILE_POOL_ALLOCATIONS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(Some(&FILE_POOL_ALLOCATIONS)));
+        let n = pool.run_indexed(
+            move |index, buf| {
+                // Every worker counts its allocations from its first read on.
+                COUNTING.with(|c| c.set(Some(&FILE_POOL_ALLOCATIONS)));
+                if index == frames {
+                    return Ok(false);
+                }
+                file.read_at(index, buf).map_err(|e| e.to_string())
+            },
+            |_, obs| Ok(obs.is_ok()),
+        );
+        COUNTING.with(|c| c.set(None));
+        assert_eq!(n, Ok(frames));
+        FILE_POOL_ALLOCATIONS.load(Ordering::SeqCst) - before
+    };
+    run(24);
+    assert_no_allocation_per_frame(run);
 }

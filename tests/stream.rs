@@ -52,6 +52,22 @@ fn stream(args: &[&str], input: &[u8]) -> Output {
     out
 }
 
+/// `ibvs stream` with stdin a regular file holding `skip` other bytes and then `input`, and
+/// positioned after those bytes.
+fn stream_from_file(args: &[&str], input: &[u8], skip: usize) -> Output {
+    use std::io::{Seek, SeekFrom};
+    let mut file = tempfile::tempfile().expect("a temporary file");
+    file.write_all(&vec![0x5a; skip]).expect("written");
+    file.write_all(input).expect("written");
+    file.seek(SeekFrom::Start(skip as u64)).expect("seek");
+    ibvs()
+        .arg("stream")
+        .args(args)
+        .stdin(Stdio::from(file))
+        .output()
+        .expect("ibvs runs")
+}
+
 fn size_args() -> Vec<String> {
     vec![
         "--width".into(),
@@ -273,7 +289,34 @@ fn several_threads_give_the_one_thread_output_byte_for_byte_in_frame_order() {
             "--threads {threads}"
         );
         let err = String::from_utf8_lossy(&many.stderr);
-        assert!(err.contains(&format!("{threads} threads")), "stderr: {err}");
+        assert!(
+            err.contains(&format!("{threads} threads, stdin read in turn")),
+            "stderr: {err}"
+        );
+    }
+    // From a regular file the workers read frames by position, all at once: the same lines,
+    // also when the file's frames start where stdin was left (after 13 other bytes).
+    for (threads, skip) in [("1", 0), ("2", 0), ("3", 13), ("8", 13)] {
+        let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+        a.extend(["--backend", "cpu", "--threads", threads]);
+        let out = stream_from_file(&a, &raw, skip);
+        assert!(
+            out.status.success(),
+            "--threads {threads}, from a file: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&one.stdout),
+            "--threads {threads}, from a file at {skip}"
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        if threads != "1" {
+            assert!(
+                err.contains(&format!("{threads} threads, stdin read by position")),
+                "stderr: {err}"
+            );
+        }
     }
 }
 
@@ -285,15 +328,25 @@ fn several_threads_report_every_frame_before_a_truncated_one() {
     let args = size_args();
     let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
     a.extend(["--backend", "cpu", "--threads", "4"]);
-    let out = stream(&a, &raw);
-    assert!(!out.status.success());
-    let got = lines(&out);
-    assert_eq!(got.len(), 9, "every whole frame is reported");
-    for (i, line) in got.iter().enumerate() {
-        assert_eq!(line["index"], i as u64);
+    for (out, input) in [
+        (stream(&a, &raw), "pipe"),
+        (stream_from_file(&a, &raw, 0), "file"),
+    ] {
+        assert!(!out.status.success(), "{input}");
+        let got = lines(&out);
+        assert_eq!(got.len(), 9, "every whole frame is reported ({input})");
+        for (i, line) in got.iter().enumerate() {
+            assert_eq!(line["index"], i as u64, "{input}");
+        }
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!(
+                "truncated frame 9 on stdin: 77 of {} bytes arrived",
+                W * H
+            )),
+            "stderr ({input}): {err}"
+        );
     }
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("truncated frame 9"), "stderr: {err}");
 }
 
 #[test]

@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
 use ibvs::features::FeatureError;
 use ibvs::frames::{
-    FramePool, FrameProcessor, FrameReader, MAX_THREADS, Observation, StreamFormat,
+    FrameFile, FramePool, FrameProcessor, FrameReader, MAX_THREADS, Observation, StreamFormat,
 };
 use ibvs::vision::{FRONT_END_COPIES, MemoryBudget, Params, Polarity, RawMoments, VisionError};
 use std::io::{self, BufReader, Write};
@@ -175,6 +175,31 @@ fn kind_of(name: &str) -> BackendKind {
     }
 }
 
+/// Standard input as a [`FrameFile`] when it is a regular file of raw frames.
+#[cfg(unix)]
+fn stdin_frames(
+    format: StreamFormat,
+    width: u32,
+    height: u32,
+) -> anyhow::Result<Option<FrameFile>> {
+    use std::os::fd::AsFd;
+    if format != StreamFormat::Gray8 {
+        return Ok(None);
+    }
+    let file = io::stdin().as_fd().try_clone_to_owned().context("stdin")?;
+    FrameFile::new(file.into(), width, height, "stdin").context("stdin")
+}
+
+/// Standard input is read in order on this platform.
+#[cfg(not(unix))]
+fn stdin_frames(
+    _format: StreamFormat,
+    _width: u32,
+    _height: u32,
+) -> anyhow::Result<Option<FrameFile>> {
+    Ok(None)
+}
+
 /// Runs `ibvs stream`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.width == 0 || args.height == 0 {
@@ -246,7 +271,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Ok(true)
     };
     let start = Instant::now();
-    let (frames, backend_name) = if threads.get() == 1 {
+    let (frames, backend_name, reading) = if threads.get() == 1 {
         // One thread: every frame on this one, as a plain loop.
         let mut proc = FrameProcessor::new(opened.extractor, width, height)?;
         let mut index = 0u64;
@@ -258,7 +283,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 break;
             }
         }
-        (index, proc.backend().to_string())
+        (index, proc.backend().to_string(), "")
     } else {
         drop(opened);
         let mut pool = FramePool::new(threads, width, height, move || {
@@ -267,8 +292,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .map_err(anyhow::Error::from)
         })?;
         // The workers read the frames themselves, so that each frame is processed on the core
-        // that read it; this thread only writes the lines in frame order.
-        (pool.run_in_workers(read, emit)?, pool.backend().to_string())
+        // that read it; this thread only writes the lines in frame order. Raw frames from a
+        // file are read by position, all workers at once; a pipe is read in turn.
+        let (frames, how) = match stdin_frames(args.format, width, height)? {
+            Some(file) => {
+                let read_at = move |index, frame: &mut [u8]| Ok(file.read_at(index, frame)?);
+                (pool.run_indexed(read_at, emit)?, ", stdin read by position")
+            }
+            None => (pool.run_in_workers(read, emit)?, ", stdin read in turn"),
+        };
+        (frames, pool.backend().to_string(), how)
     };
     let secs = start.elapsed().as_secs_f64();
     let fps = if secs > 0.0 {
@@ -277,7 +310,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         0.0
     };
     errln!(
-        "stream: {frames} frames of {width}x{height} in {secs:.3} s ({fps:.1} frames/s, backend {backend_name}, {threads} thread{})",
+        "stream: {frames} frames of {width}x{height} in {secs:.3} s ({fps:.1} frames/s, backend {backend_name}, {threads} thread{}{reading})",
         if threads.get() == 1 { "" } else { "s" }
     );
     Ok(())

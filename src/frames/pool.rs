@@ -1,16 +1,17 @@
 //! Frames in parallel: [`FramePool`], the pooled counterpart of
 //! [`FrameProcessor`](super::FrameProcessor). Worker threads, each with its own front end, process
 //! frames concurrently; the observations come back to the caller in frame order. Frames are read
-//! either by the caller ([`FramePool::run`]) or by the workers themselves, one at a time, each
-//! into its own buffer ([`FramePool::run_in_workers`]), so that a frame is processed on the core
-//! that wrote it.
+//! either by the caller ([`FramePool::run`]) or by the workers themselves, each into its own
+//! buffer, so that a frame is processed on the core that wrote it: one at a time, in order
+//! ([`FramePool::run_in_workers`], for a stream), or all at once by index
+//! ([`FramePool::run_indexed`], for a file).
 //!
 //! Memory is bounded: the pool owns `2 x threads` frame buffers and a ring of `2 x threads`
 //! results, so at most that many frames are read ahead of the oldest result not yet handed out.
 //! After set-up nothing is allocated per frame on the calling thread, and the workers allocate
-//! what their front end (and, with [`FramePool::run_in_workers`], the reader) allocates: nothing,
-//! for the fast CPU path and [`FrameReader`](super::FrameReader). Frame buffers and results move
-//! through pre-sized channels and results wait in a fixed ring until their turn.
+//! what their front end (and, when they read, the reader) allocates: nothing, for the fast CPU
+//! path, [`FrameReader`](super::FrameReader) and [`FrameFile`](super::FrameFile). Frame buffers
+//! and results move through pre-sized channels and results wait in a fixed ring until their turn.
 
 use crate::features::ThesisFeatures;
 use crate::vision::{BackendFailure, FeatureExtractor, FrameResult, VisionError, check_size};
@@ -18,6 +19,7 @@ use image::GrayImage;
 use std::any::Any;
 use std::num::NonZeroUsize;
 use std::panic::{self, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
@@ -64,24 +66,19 @@ trait SharedRead: Send + Sync {
     fn next(&self, frame: &mut [u8]) -> Result<Option<u64>, Box<dyn Any + Send>>;
 }
 
-/// The reader of [`FramePool::run_in_workers`] and its state.
-struct Reading<R, E> {
-    /// Locked for each read, so that frames are read one at a time in index order.
-    input: Mutex<Input<R, E>>,
-    /// How far the caller has emitted; a worker waits on `room` for a frame to fit.
-    gate: Mutex<Gate>,
-    room: Condvar,
-    /// Ring entries: frame `i` is read only once frame `i - slots` is emitted.
-    slots: u64,
+/// A shared reader as the calling thread sees it.
+trait Source<E>: SharedRead {
+    /// The ring's gate.
+    fn room(&self) -> &Room;
+    /// The read error that ended the input, once the workers are done.
+    fn take_failure(&self) -> Option<E>;
 }
 
-struct Input<R, E> {
-    read: R,
-    /// The index of the next frame read.
-    next: u64,
-    /// False once the input ended, failed or panicked.
-    open: bool,
-    failure: Option<E>,
+/// The ring's gate: frame `i` is read only once frame `i - slots` is emitted.
+struct Room {
+    gate: Mutex<Gate>,
+    room: Condvar,
+    slots: u64,
 }
 
 struct Gate {
@@ -91,6 +88,74 @@ struct Gate {
     stop: bool,
     /// Workers waiting for room.
     waiting: usize,
+}
+
+impl Room {
+    fn new(slots: u64) -> Self {
+        Self {
+            gate: Mutex::new(Gate {
+                emitted: 0,
+                stop: false,
+                waiting: 0,
+            }),
+            room: Condvar::new(),
+            slots,
+        }
+    }
+
+    /// Waits until frame `index` fits in the ring; false when the run stops first or
+    /// `ended(index)` says the input ends before it.
+    fn wait(&self, index: u64, ended: impl Fn(u64) -> bool) -> bool {
+        let mut gate = lock(&self.gate);
+        loop {
+            if gate.stop || ended(index) {
+                return false;
+            }
+            if index - gate.emitted < self.slots {
+                return true;
+            }
+            gate.waiting += 1;
+            gate = self.room.wait(gate).unwrap_or_else(PoisonError::into_inner);
+            gate.waiting -= 1;
+        }
+    }
+
+    /// `emitted` frames are out: room for the workers.
+    fn advance(&self, emitted: u64) {
+        let mut gate = lock(&self.gate);
+        gate.emitted = emitted;
+        if gate.waiting > 0 {
+            self.room.notify_all();
+        }
+    }
+
+    /// Wakes the waiting workers to look again (the input ended).
+    fn wake(&self) {
+        let _gate = lock(&self.gate);
+        self.room.notify_all();
+    }
+
+    /// No more reads; waiting workers give up.
+    fn stop(&self) {
+        lock(&self.gate).stop = true;
+        self.room.notify_all();
+    }
+}
+
+/// The reader of [`FramePool::run_in_workers`] and its state.
+struct Reading<R, E> {
+    /// Locked for each read, so that frames are read one at a time in index order.
+    input: Mutex<Input<R, E>>,
+    room: Room,
+}
+
+struct Input<R, E> {
+    read: R,
+    /// The index of the next frame read.
+    next: u64,
+    /// False once the input ended, failed or panicked.
+    open: bool,
+    failure: Option<E>,
 }
 
 /// Locks `m`, also after a panic elsewhere (every holder leaves the state consistent).
@@ -109,16 +174,8 @@ where
             return Ok(None);
         }
         let index = input.next;
-        {
-            let mut gate = lock(&self.gate);
-            while !gate.stop && index - gate.emitted >= self.slots {
-                gate.waiting += 1;
-                gate = self.room.wait(gate).unwrap_or_else(PoisonError::into_inner);
-                gate.waiting -= 1;
-            }
-            if gate.stop {
-                return Ok(None);
-            }
+        if !self.room.wait(index, |_| false) {
+            return Ok(None);
         }
         let input = &mut *input;
         match panic::catch_unwind(AssertUnwindSafe(|| (input.read)(frame))) {
@@ -143,34 +200,103 @@ where
     }
 }
 
-impl<R, E> Reading<R, E> {
-    /// `emitted` frames are out: room for the workers.
-    fn advance(&self, emitted: u64) {
-        let mut gate = lock(&self.gate);
-        gate.emitted = emitted;
-        if gate.waiting > 0 {
-            self.room.notify_all();
-        }
+impl<R, E> Source<E> for Reading<R, E>
+where
+    R: FnMut(&mut [u8]) -> Result<bool, E> + Send,
+    E: Send,
+{
+    fn room(&self) -> &Room {
+        &self.room
     }
 
-    /// No more reads; waiting workers give up.
-    fn stop(&self) {
-        lock(&self.gate).stop = true;
-        self.room.notify_all();
+    fn take_failure(&self) -> Option<E> {
+        lock(&self.input).failure.take()
     }
 }
 
-/// Ends a [`FramePool::run_in_workers`], also when it unwinds: stops the reading and waits
-/// until every worker is done with it and has given its buffer back.
-struct Finish<'a, R, E> {
-    reading: &'a Reading<R, E>,
+/// The reader of [`FramePool::run_indexed`]: frames claimed by index, read concurrently.
+struct Indexed<R, E> {
+    read: R,
+    /// The next index a worker claims.
+    next: AtomicU64,
+    /// The first index without a frame (the input ended or failed there); `u64::MAX` while
+    /// none is known. Lowered only under `failure`'s lock.
+    end: AtomicU64,
+    /// The read error at `end`, if the input failed there rather than ended.
+    failure: Mutex<Option<E>>,
+    room: Room,
+}
+
+impl<R, E> Indexed<R, E> {
+    /// The input has no frame `index` (`failure` says why, `None` for its end): frames from
+    /// `index` on are neither read nor emitted, and only the first such index counts.
+    fn end_at(&self, index: u64, failure: Option<E>) {
+        {
+            let mut f = lock(&self.failure);
+            if index >= self.end.load(Ordering::Acquire) {
+                return;
+            }
+            self.end.store(index, Ordering::Release);
+            *f = failure;
+        }
+        self.room.wake();
+    }
+}
+
+impl<R, E> SharedRead for Indexed<R, E>
+where
+    R: Fn(u64, &mut [u8]) -> Result<bool, E> + Send + Sync,
+    E: Send,
+{
+    fn next(&self, frame: &mut [u8]) -> Result<Option<u64>, Box<dyn Any + Send>> {
+        let index = self.next.fetch_add(1, Ordering::Relaxed);
+        let ended = |i: u64| i >= self.end.load(Ordering::Acquire);
+        if !self.room.wait(index, ended) {
+            return Ok(None);
+        }
+        match panic::catch_unwind(AssertUnwindSafe(|| (self.read)(index, frame))) {
+            Ok(Ok(true)) => Ok(Some(index)),
+            Ok(Ok(false)) => {
+                self.end_at(index, None);
+                Ok(None)
+            }
+            Ok(Err(e)) => {
+                self.end_at(index, Some(e));
+                Ok(None)
+            }
+            Err(p) => {
+                self.end_at(index, None);
+                Err(p)
+            }
+        }
+    }
+}
+
+impl<R, E> Source<E> for Indexed<R, E>
+where
+    R: Fn(u64, &mut [u8]) -> Result<bool, E> + Send + Sync,
+    E: Send,
+{
+    fn room(&self) -> &Room {
+        &self.room
+    }
+
+    fn take_failure(&self) -> Option<E> {
+        lock(&self.failure).take()
+    }
+}
+
+/// Ends a run whose workers read, also when it unwinds: stops the reading and waits until
+/// every worker is done with it and has given its buffer back.
+struct Finish<'a> {
+    room: &'a Room,
     done: &'a Receiver<Done>,
     free: &'a mut Vec<GrayImage>,
     /// Workers still in the run.
     busy: usize,
 }
 
-impl<R, E> Finish<'_, R, E> {
+impl Finish<'_> {
     /// The next message of a worker in the run; `None` when all are done.
     fn recv(&mut self) -> Option<(u64, Outcome)> {
         while self.busy > 0 {
@@ -190,9 +316,9 @@ impl<R, E> Finish<'_, R, E> {
     }
 }
 
-impl<R, E> Drop for Finish<'_, R, E> {
+impl Drop for Finish<'_> {
     fn drop(&mut self) {
-        self.reading.stop();
+        self.room.stop();
         while self.recv().is_some() {}
     }
 }
@@ -499,30 +625,98 @@ impl FramePool {
     pub fn run_in_workers<R, E>(
         &mut self,
         read: R,
-        mut emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+        emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
     ) -> Result<u64, E>
     where
         R: FnMut(&mut [u8]) -> Result<bool, E> + Send + 'static,
         E: Send + 'static,
     {
-        let slots = self.ring.len() as u64;
-        // A run that unwound (a panic resumed here) may have left results behind.
-        self.ring.iter_mut().for_each(|r| *r = None);
-        let reading = Arc::new(Reading {
+        let reading = Reading {
             input: Mutex::new(Input {
                 read,
                 next: 0,
                 open: true,
                 failure: None,
             }),
-            gate: Mutex::new(Gate {
-                emitted: 0,
-                stop: false,
-                waiting: 0,
-            }),
-            room: Condvar::new(),
-            slots,
-        });
+            room: Room::new(self.ring.len() as u64),
+        };
+        self.run_shared(Arc::new(reading), emit)
+    }
+
+    /// Processes frames as [`FramePool::run_in_workers`] does, but with a reader of frames by
+    /// index, which the workers call concurrently: each worker claims the next index and calls
+    /// `read(index, frame)`, which fills `frame` with frame `index` and returns `Ok(true)`, or
+    /// `Ok(false)` when the input has no such frame. No read waits for another, so the frames
+    /// of a file are read by every core at once (see [`FrameFile`](super::FrameFile)).
+    ///
+    /// The input ends at the first index without a frame: frames from there on are neither
+    /// read nor emitted (a read of a later index may already be under way and is dropped).
+    /// `emit` runs on the calling thread with the frames in order, and errors, stops, panics
+    /// and the bound on frames read ahead are as with [`FramePool::run_in_workers`]; the error
+    /// of a failed read is returned once every frame before it is emitted.
+    ///
+    /// ```
+    /// use ibvs::fast::FastExtractor;
+    /// use ibvs::frames::FramePool;
+    /// use ibvs::vision::{FeatureExtractor, Params, VisionError};
+    /// use std::num::NonZeroUsize;
+    ///
+    /// let (w, h) = (80u32, 60u32);
+    /// let params = Params { radius: 0, speckle_radius: 0, ..Params::default() };
+    /// let make = move || -> Result<Box<dyn FeatureExtractor>, VisionError> {
+    ///     Ok(Box::new(FastExtractor::new(w, h, params)))
+    /// };
+    /// let mut pool = FramePool::new(NonZeroUsize::new(3).unwrap(), w, h, make).unwrap();
+    /// // Seven frames, made on demand: a dark 10 x (k + 1) rectangle on a bright background.
+    /// let read = move |k: u64, frame: &mut [u8]| -> Result<bool, VisionError> {
+    ///     for (i, px) in frame.iter_mut().enumerate() {
+    ///         let (u, v) = (i as u64 % u64::from(w), i as u64 / u64::from(w));
+    ///         *px = if u < 10 && v <= k { 20 } else { 200 };
+    ///     }
+    ///     Ok(k < 7)
+    /// };
+    /// let mut areas = Vec::new();
+    /// let n = pool
+    ///     .run_indexed(read, |index, obs| {
+    ///         areas.push((index, obs?.moments.area()));
+    ///         Ok(true)
+    ///     })
+    ///     .unwrap();
+    /// assert_eq!(n, 7);
+    /// assert_eq!(areas, (0..7).map(|k| (k, 10 * (k + 1))).collect::<Vec<_>>());
+    /// ```
+    pub fn run_indexed<R, E>(
+        &mut self,
+        read: R,
+        emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+    ) -> Result<u64, E>
+    where
+        R: Fn(u64, &mut [u8]) -> Result<bool, E> + Send + Sync + 'static,
+        E: Send + 'static,
+    {
+        let reading = Indexed {
+            read,
+            next: AtomicU64::new(0),
+            end: AtomicU64::new(u64::MAX),
+            failure: Mutex::new(None),
+            room: Room::new(self.ring.len() as u64),
+        };
+        self.run_shared(Arc::new(reading), emit)
+    }
+
+    /// A run whose workers read from `reading`: hands it to every worker, then orders and
+    /// emits their results.
+    fn run_shared<S, E>(
+        &mut self,
+        reading: Arc<S>,
+        mut emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+    ) -> Result<u64, E>
+    where
+        S: Source<E> + 'static,
+    {
+        let slots = self.ring.len() as u64;
+        // A run that unwound (a panic resumed here) may have left results behind.
+        self.ring.iter_mut().for_each(|r| *r = None);
         let threads = self.workers.len();
         let jobs = self
             .jobs
@@ -535,8 +729,9 @@ impl FramePool {
                 .expect("the frame workers outlive the pool");
         }
         let (principal, ring) = (self.principal, &mut self.ring);
+        let room = reading.room();
         let mut finish = Finish {
-            reading: &*reading,
+            room,
             done: &self.done,
             free: &mut self.free,
             busy: threads,
@@ -555,7 +750,7 @@ impl FramePool {
                 match emit(next_emit, obs) {
                     Ok(true) => next_emit += 1,
                     stop => {
-                        reading.stop();
+                        room.stop();
                         ring.iter_mut().for_each(|r| *r = None);
                         match stop {
                             Err(e) => failure = Some(Err(e)),
@@ -569,14 +764,16 @@ impl FramePool {
                 }
             }
             if next_emit != before && failure.is_none() {
-                reading.advance(next_emit);
+                room.advance(next_emit);
             }
         }
         drop(finish);
+        // Results of frames past the end of the input (read before the end was known) stay
+        // behind; the next run clears them.
         match failure {
             Some(Err(e)) => Err(e),
             Some(Ok(())) => Ok(next_emit),
-            None => match lock(&reading.input).failure.take() {
+            None => match reading.take_failure() {
                 Some(e) => Err(e),
                 None => Ok(next_emit),
             },
@@ -685,7 +882,6 @@ impl Drop for FramePool {
 mod tests {
     use super::*;
     use crate::vision::Stages;
-    use std::sync::atomic::{AtomicU64, Ordering};
 
     /// Emitted frames: `(index, sum, threshold)`.
     type Seen = Vec<(u64, u64, u8)>;
@@ -771,18 +967,61 @@ mod tests {
         }
     }
 
-    /// `run_in_workers` over `n` frames; the emitted `(index, sum, threshold)` and the outcome.
+    /// A reader by index of `n` frames that fails at frame `fail_at` (and, as a file cannot,
+    /// past its end), and checks that no frame is read more than the ring's size ahead of the
+    /// frames emitted.
+    fn indexed_reader(
+        n: u64,
+        fail_at: Option<u64>,
+        slots: u64,
+        emitted: Arc<AtomicU64>,
+    ) -> impl Fn(u64, &mut [u8]) -> Result<bool, String> + Send + Sync + 'static {
+        move |k, frame| {
+            assert!(
+                k - emitted.load(Ordering::SeqCst) < slots,
+                "frame {k} read too far ahead"
+            );
+            // Frames finish reading out of order.
+            std::thread::sleep(std::time::Duration::from_micros((k * 53) % 3 * 40));
+            if Some(k) == fail_at {
+                return Err(format!("read error at {k}"));
+            }
+            if k > n {
+                return Err(format!("read past the end at {k}"));
+            }
+            if k == n {
+                return Ok(false);
+            }
+            fill(k, frame);
+            Ok(true)
+        }
+    }
+
+    /// How the workers read.
+    #[derive(Debug, Clone, Copy)]
+    enum Mode {
+        /// `run_in_workers`: one at a time, in order.
+        InTurn,
+        /// `run_indexed`: all at once, by index.
+        Indexed,
+    }
+
+    const MODES: [Mode; 2] = [Mode::InTurn, Mode::Indexed];
+
+    /// A run over `n` frames whose workers read as `mode` says; the emitted `(index, sum,
+    /// threshold)` and the outcome.
     fn run_workers(
         pool: &mut FramePool,
+        mode: Mode,
         n: u64,
         fail_at: Option<u64>,
         stop_at: Option<u64>,
         emit_fails_at: Option<u64>,
     ) -> (Seen, Result<u64, String>) {
         let emitted = Arc::new(AtomicU64::new(0));
-        let read = reader(n, fail_at, 2 * pool.threads() as u64, emitted.clone());
+        let slots = 2 * pool.threads() as u64;
         let mut seen = Vec::new();
-        let r = pool.run_in_workers(read, |i, obs| {
+        let emit = |i, obs: Result<Observation, VisionError>| {
             if Some(i) == emit_fails_at {
                 return Err(format!("emit error at {i}"));
             }
@@ -793,7 +1032,13 @@ mod tests {
                 std::thread::sleep(std::time::Duration::from_micros(300));
             }
             Ok(Some(i) != stop_at)
-        });
+        };
+        let r = match mode {
+            Mode::InTurn => pool.run_in_workers(reader(n, fail_at, slots, emitted.clone()), emit),
+            Mode::Indexed => {
+                pool.run_indexed(indexed_reader(n, fail_at, slots, emitted.clone()), emit)
+            }
+        };
         (seen, r)
     }
 
@@ -806,9 +1051,11 @@ mod tests {
         for threads in [1, 2, 3, 8] {
             let mut pool = pool(threads, None);
             for n in [0, 1, 5, 40] {
-                let (seen, r) = run_workers(&mut pool, n, None, None, None);
-                assert_eq!(r, Ok(n), "{threads} threads, {n} frames");
-                assert_eq!(seen, expected(n), "{threads} threads, {n} frames");
+                for mode in MODES {
+                    let (seen, r) = run_workers(&mut pool, mode, n, None, None, None);
+                    assert_eq!(r, Ok(n), "{threads} threads, {n} frames, {mode:?}");
+                    assert_eq!(seen, expected(n), "{threads} threads, {n} frames, {mode:?}");
+                }
             }
             // The caller-read path on the same pool gives the same.
             let mut k = 0u64;
@@ -835,33 +1082,46 @@ mod tests {
 
     #[test]
     fn a_read_error_comes_after_every_frame_before_it() {
-        for threads in [1, 2, 3, 8] {
+        for (threads, mode) in [1, 2, 3, 8].into_iter().flat_map(|t| MODES.map(|m| (t, m))) {
             let mut pool = pool(threads, None);
-            let (seen, r) = run_workers(&mut pool, 40, Some(17), None, None);
-            assert_eq!(r, Err("read error at 17".to_string()), "{threads} threads");
-            assert_eq!(seen, expected(17), "{threads} threads");
+            // By index, frames after the failed one read well, and are not emitted.
+            let (seen, r) = run_workers(&mut pool, mode, 40, Some(17), None, None);
+            assert_eq!(
+                r,
+                Err("read error at 17".to_string()),
+                "{threads} threads, {mode:?}"
+            );
+            assert_eq!(seen, expected(17), "{threads} threads, {mode:?}");
             // The pool stays usable.
-            let (seen, r) = run_workers(&mut pool, 9, None, None, None);
-            assert_eq!((seen, r), (expected(9), Ok(9)), "{threads} threads, again");
+            let (seen, r) = run_workers(&mut pool, mode, 9, None, None, None);
+            assert_eq!(
+                (seen, r),
+                (expected(9), Ok(9)),
+                "{threads} threads, {mode:?}, again"
+            );
         }
     }
 
     #[test]
     fn emit_stops_early_or_fails_and_the_pool_stays_usable() {
-        for threads in [1, 2, 3, 8] {
+        for (threads, mode) in [1, 2, 3, 8].into_iter().flat_map(|t| MODES.map(|m| (t, m))) {
             let mut pool = pool(threads, None);
-            let (seen, r) = run_workers(&mut pool, 40, None, Some(11), None);
-            assert_eq!(r, Ok(12), "{threads} threads");
-            assert_eq!(seen, expected(12), "{threads} threads");
+            let (seen, r) = run_workers(&mut pool, mode, 40, None, Some(11), None);
+            assert_eq!(r, Ok(12), "{threads} threads, {mode:?}");
+            assert_eq!(seen, expected(12), "{threads} threads, {mode:?}");
             // An emit error wins over a later read error.
-            let (seen, r) = run_workers(&mut pool, 40, Some(30), None, Some(6));
-            assert_eq!(r, Err("emit error at 6".to_string()), "{threads} threads");
-            assert_eq!(seen, expected(6), "{threads} threads");
-            let (seen, r) = run_workers(&mut pool, 13, None, None, None);
+            let (seen, r) = run_workers(&mut pool, mode, 40, Some(30), None, Some(6));
+            assert_eq!(
+                r,
+                Err("emit error at 6".to_string()),
+                "{threads} threads, {mode:?}"
+            );
+            assert_eq!(seen, expected(6), "{threads} threads, {mode:?}");
+            let (seen, r) = run_workers(&mut pool, mode, 13, None, None, None);
             assert_eq!(
                 (seen, r),
                 (expected(13), Ok(13)),
-                "{threads} threads, again"
+                "{threads} threads, {mode:?}, again"
             );
         }
     }
@@ -871,7 +1131,7 @@ mod tests {
         for threads in [1, 2, 3] {
             let mut p = pool(threads, Some(9));
             let caught = panic::catch_unwind(AssertUnwindSafe(|| {
-                run_workers(&mut p, 40, None, None, None)
+                run_workers(&mut p, Mode::InTurn, 40, None, None, None)
             }));
             let message = caught.unwrap_err();
             assert_eq!(
@@ -894,12 +1154,40 @@ mod tests {
                 )
             }));
             assert!(caught.is_err());
-            // The reader's panic left every worker sound.
-            let (seen, r) = run_workers(&mut p, 20, None, None, None);
+            // The same by index, and a front end's panic there.
+            let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+                p.run_indexed(
+                    |k, frame| {
+                        // Frames after it may read well before it panics.
+                        assert!(k != 5, "reader panics on frame {k}");
+                        fill(k, frame);
+                        Ok::<_, String>(true)
+                    },
+                    |_, _| Ok(true),
+                )
+            }));
+            let message = caught.unwrap_err();
             assert_eq!(
-                (seen, r),
-                (expected(20), Ok(20)),
-                "{threads} threads, again"
+                message.downcast_ref::<String>().map(String::as_str),
+                Some("reader panics on frame 5")
+            );
+            // The reader's panic left every worker sound.
+            for mode in MODES {
+                let (seen, r) = run_workers(&mut p, mode, 20, None, None, None);
+                assert_eq!(
+                    (seen, r),
+                    (expected(20), Ok(20)),
+                    "{threads} threads, {mode:?}, again"
+                );
+            }
+            let mut p = pool(threads, Some(9));
+            let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+                run_workers(&mut p, Mode::Indexed, 40, None, None, None)
+            }));
+            let message = caught.unwrap_err();
+            assert_eq!(
+                message.downcast_ref::<String>().map(String::as_str),
+                Some("probe panics on frame 9")
             );
         }
     }

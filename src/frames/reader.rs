@@ -275,6 +275,111 @@ fn read_full(input: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
     Ok(got)
 }
 
+/// Raw gray8 frames read by position from a regular file, so that several threads can read
+/// frames at once ([`FramePool::run_indexed`](super::FramePool::run_indexed)): frame `i` is
+/// the `width * height` bytes at `start + i * width * height`, `start` being the file's
+/// position when it was given here. Reading never moves that position.
+///
+/// ```
+/// use ibvs::frames::FrameFile;
+/// use std::io::{Seek, SeekFrom, Write};
+///
+/// let mut file = tempfile::tempfile()?;
+/// file.write_all(&[9, 1, 2, 3, 4, 5, 6, 7])?; // one byte of something else, then frames
+/// file.seek(SeekFrom::Start(1))?;
+/// let frames = FrameFile::new(file, 2, 1, "frames.gray")?.expect("a regular file");
+/// let mut frame = [0u8; 2];
+/// assert!(frames.read_at(2, &mut frame)?);
+/// assert_eq!(frame, [5, 6]);
+/// assert!(frames.read_at(0, &mut frame)?);
+/// assert_eq!(frame, [1, 2]);
+/// let e = frames.read_at(3, &mut frame).unwrap_err(); // one byte of frame 3
+/// assert_eq!(e.to_string(), "truncated frame 3 on frames.gray: 1 of 2 bytes arrived before the end of the input");
+/// assert!(!frames.read_at(4, &mut frame)?);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[cfg(any(unix, windows))]
+#[derive(Debug)]
+pub struct FrameFile {
+    file: std::fs::File,
+    start: u64,
+    frame_bytes: u64,
+    name: String,
+}
+
+#[cfg(any(unix, windows))]
+impl FrameFile {
+    /// The `width x height` frames of `file` from its current position on, or `None` when
+    /// `file` is not a regular file (a pipe, a terminal, a socket: read those in order with a
+    /// [`FrameReader`]). `name` names the file in errors.
+    pub fn new(
+        file: std::fs::File,
+        width: u32,
+        height: u32,
+        name: &str,
+    ) -> io::Result<Option<Self>> {
+        use std::io::Seek;
+        if !file.metadata()?.is_file() {
+            return Ok(None);
+        }
+        let start = (&file).stream_position()?;
+        Ok(Some(Self {
+            file,
+            start,
+            frame_bytes: u64::from(width) * u64::from(height),
+            name: name.to_string(),
+        }))
+    }
+
+    /// Reads frame `index` into `frame` (which must hold `width * height` bytes): `Ok(true)`
+    /// for a frame, `Ok(false)` when the file ends before it, a
+    /// [`ReadError::Truncated`] when it ends inside it. Safe to call from several threads at
+    /// once.
+    pub fn read_at(&self, index: u64, frame: &mut [u8]) -> Result<bool, ReadError> {
+        let Some(offset) = index
+            .checked_mul(self.frame_bytes)
+            .and_then(|o| o.checked_add(self.start))
+        else {
+            return Ok(false);
+        };
+        let mut got = 0;
+        while got < frame.len() {
+            match self.read_chunk(&mut frame[got..], offset + got as u64) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(source) => {
+                    return Err(ReadError::Io {
+                        stream: self.name.clone(),
+                        source,
+                    });
+                }
+            }
+        }
+        match got {
+            0 => Ok(false),
+            n if n < frame.len() => Err(ReadError::Truncated {
+                stream: self.name.clone(),
+                index,
+                got: n,
+                expected: frame.len(),
+                what: "",
+            }),
+            _ => Ok(true),
+        }
+    }
+
+    #[cfg(unix)]
+    fn read_chunk(&self, buf: &mut [u8], offset: u64) -> io::Result<usize> {
+        std::os::unix::fs::FileExt::read_at(&self.file, buf, offset)
+    }
+
+    #[cfg(windows)]
+    fn read_chunk(&self, buf: &mut [u8], offset: u64) -> io::Result<usize> {
+        std::os::windows::fs::FileExt::seek_read(&self.file, buf, offset)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
