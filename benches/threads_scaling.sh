@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Frames per second of `ibvs stream --backend cpu` against --threads, side by side: each thread
-# count in turn, ROUNDS times, on the same raw gray8 frames; prints the best (highest) frames/s of
-# each, its ratio to one thread, whether every run's output equals the one-thread output byte for
-# byte, and the load average before and after (the machine must be quiet for a fair number).
+# count in turn, ROUNDS times, on the same raw gray8 frames (stdin a regular file, so several
+# threads read by position); prints the best (highest) frames/s of each, its ratio to the first
+# thread count's best, the median over rounds of the ratio within a round (the runs of a round
+# follow each other, so a slow minute of the host slows both), the cores kept busy (frames/s
+# times CPU time per frame), whether every run's output equals the first one's byte for byte,
+# and the load average before and after (the machine must be quiet for a fair number).
 #
 # Usage: benches/threads_scaling.sh [FRAMES_FILE]
 #   environment: WIDTH=640 HEIGHT=480 ROUNDS=7 THREADS="1 2" IBVS_BIN=target/release/ibvs
@@ -43,7 +46,7 @@ fi
 FRAMES=$(($(stat -c %s "$FRAMES_FILE") / (WIDTH * HEIGHT)))
 cat "$FRAMES_FILE" > /dev/null # into the page cache
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
-declare -A best cpu
+declare -A best cpu ratios
 first=${THREADS%% *}
 "$BIN" stream --backend cpu --threads "$first" --width "$WIDTH" --height "$HEIGHT" \
     < "$FRAMES_FILE" > "$WORK/expected.jsonl" 2> /dev/null
@@ -61,13 +64,20 @@ for _ in $(seq "$ROUNDS"); do
             best[$t]=$fps
             cpu[$t]=$ms
         fi
+        if [ "$t" = "$first" ]; then
+            round_first=$fps
+        fi
+        ratios[$t]+="$(awk -v a="$fps" -v b="$round_first" 'BEGIN { printf "%.3f", a / b }') "
     done
 done
 echo "load average after:  $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "$FRAMES frames of ${WIDTH}x${HEIGHT}, $(nproc) cores, best of $ROUNDS alternating runs"
-echo "threads  frames/s  vs first  CPU ms/frame (user+sys, that run)"
+echo "threads  frames/s  vs first  CPU ms/frame (user+sys, that run)  cores busy  median round ratio"
 for t in $THREADS; do
     ratio=$(awk -v a="${best[$t]}" -v b="${best[$first]}" 'BEGIN { printf "%.2f", a / b }')
-    printf '%7s  %8s  %7sx  %s\n' "$t" "${best[$t]}" "$ratio" "${cpu[$t]}"
+    busy=$(awk -v f="${best[$t]}" -v c="${cpu[$t]}" 'BEGIN { printf "%.2f", f * c / 1e3 }')
+    median=$(echo "${ratios[$t]}" | tr ' ' '\n' | grep . | sort -g \
+        | awk '{ v[NR] = $1 } END { printf "%.2f", (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }')
+    printf '%7s  %8s  %7sx  %33s  %10s  %17sx\n' "$t" "${best[$t]}" "$ratio" "${cpu[$t]}" "$busy" "$median"
 done
 echo "output identical to --threads $first in every run: $same"

@@ -2,7 +2,7 @@
 //! [`crate::vision::ReferenceExtractor`].
 
 use super::closing::{DiskMorph, Max, Min, MorphScheme};
-use super::gain::{SumHistogram, gain_table, pixel_sum};
+use super::gain::{SumHistogram, gain_table};
 use super::mask::BitMask;
 use super::moments::PowerSumTable;
 use super::otsu::{binarize_bits, object_limit};
@@ -178,12 +178,11 @@ impl Clock for StageClock {
 }
 
 /// The stages [`FastExtractor::stage_times`] reports, in order.
-pub const STAGES: [&str; 8] = [
-    "pixel sum",
+pub const STAGES: [&str; 7] = [
     "closing: dilate",
     "closing: erode",
-    "histogram of I + C",
-    "otsu",
+    "histogram of I + C, pixel sum",
+    "gain table, otsu",
     "binarize",
     "speckle opening",
     "moments",
@@ -198,20 +197,18 @@ fn run_frame<C: Clock>(
     px: &[u8],
     clock: &mut C,
 ) -> Result<Outcome, VisionError> {
-    let sum = pixel_sum(px);
-    clock.mark(STAGES[0]);
-    let gain = gain_table(sum, px.len() as u64)?;
     b.close.apply::<Max>(px, &mut b.dilated);
-    clock.mark(STAGES[1]);
+    clock.mark(STAGES[0]);
     b.close.apply::<Min>(&b.dilated, &mut b.closed);
+    clock.mark(STAGES[1]);
+    let sum = b.hist.count(px, &b.closed);
     clock.mark(STAGES[2]);
-    b.hist.count(px, &b.closed);
-    clock.mark(STAGES[3]);
+    let gain = gain_table(sum, px.len() as u64)?;
     let threshold = otsu_threshold(&b.hist.enhanced(&gain))?;
     let limit = object_limit(&gain, threshold);
-    clock.mark(STAGES[4]);
+    clock.mark(STAGES[3]);
     binarize_bits(px, &b.closed, limit, params.polarity, &mut b.binary);
-    clock.mark(STAGES[5]);
+    clock.mark(STAGES[4]);
     if params.speckle_radius == 0 {
         b.mask.words_mut().copy_from_slice(b.binary.words());
     } else {
@@ -220,9 +217,9 @@ fn run_frame<C: Clock>(
             Speckle::Chords(c) => c.open(&b.binary, &mut b.eroded, &mut b.mask),
         }
     }
-    clock.mark(STAGES[6]);
+    clock.mark(STAGES[5]);
     let moments = b.power_sums.moments(&b.mask);
-    clock.mark(STAGES[7]);
+    clock.mark(STAGES[6]);
     Ok(Outcome {
         gain,
         threshold,

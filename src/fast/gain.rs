@@ -1,20 +1,10 @@
-//! The gain of eq. 2.7 and the histogram of the enhanced frame, fused (docs/reference.md 2.3-2.4).
+//! The gain of eq. 2.7 and the histogram of the enhanced frame, fused (docs/reference.md 2.3-2.4);
+//! the histogram's pass also takes the frame's pixel sum.
 //!
 //! `E = table[I + C]` depends only on `s = I + C` (0..=510), so the histogram of `E` is the
 //! 511-bin histogram of `s` pushed through the table: the enhanced frame itself is never written.
 
 use crate::vision::{GainTable, VisionError};
-
-/// Sum of the pixels, `S` of eq. 2.7 (vectorized: u32 partial sums over blocks that cannot
-/// overflow).
-#[inline(always)]
-pub fn pixel_sum(pixels: &[u8]) -> u64 {
-    // 255 * 2^24 < 2^32.
-    pixels
-        .chunks(1 << 24)
-        .map(|c| u64::from(c.iter().map(|&p| u32::from(p)).sum::<u32>()))
-        .sum()
-}
 
 /// The gain table of a frame with pixel sum `sum` and `pixels` pixels, equal to
 /// [`GainTable::from_sum`] entry for entry, with two divisions instead of 511.
@@ -75,10 +65,12 @@ impl Default for SumHistogram {
 }
 
 impl SumHistogram {
-    /// Counts `s = I + C` over two equally long pixel slices.
+    /// Counts `s = I + C` over two equally long pixel slices, and returns the sum of `img`'s
+    /// pixels (`S` of eq. 2.7), taken in the same pass while each piece is in the L1 cache.
     #[inline(always)]
-    pub fn count(&mut self, img: &[u8], closed: &[u8]) {
+    pub fn count(&mut self, img: &[u8], closed: &[u8]) -> u64 {
         self.total = [0; 511];
+        let mut pixel_sum = 0u64;
         // u32 bins: flush before any can reach 2^32.
         for (ib, cb) in img.chunks(1 << 30).zip(closed.chunks(1 << 30)) {
             for b in self.bins.iter_mut() {
@@ -94,6 +86,9 @@ impl SumHistogram {
                 for ((s, &i), &c) in sums[..n].iter_mut().zip(ip).zip(cp) {
                     *s = u16::from(i) + u16::from(c);
                 }
+                // Its own loop, over the piece now in L1: folded into the loop above, the sum
+                // slows it (measured). 255 * 2048 < 2^32.
+                pixel_sum += u64::from(ip.iter().map(|&p| u32::from(p)).sum::<u32>());
                 // Each u16 lane of a word is one pixel's sum (which lane is which pixel
                 // depends on the byte order, which a histogram does not care about).
                 for &v in &self.sums[..n / 4] {
@@ -111,6 +106,7 @@ impl SumHistogram {
                 *t += u64::from(h0[s]) + u64::from(h1[s]) + u64::from(h2[s]) + u64::from(h3[s]);
             }
         }
+        pixel_sum
     }
 
     /// The histogram of `s` (entry `s` counts the pixels with `I + C = s`).
@@ -154,18 +150,16 @@ mod tests {
 
     #[test]
     fn sum_histogram_counts_every_pixel() {
-        let img: Vec<u8> = (0..1001u32).map(|i| (i * 7 % 256) as u8).collect();
-        let closed: Vec<u8> = (0..1001u32).map(|i| (i * 13 % 256) as u8).collect();
+        let img: Vec<u8> = (0..5001u32).map(|i| (i * 7 % 256) as u8).collect();
+        let closed: Vec<u8> = (0..5001u32).map(|i| (i * 13 % 256) as u8).collect();
         let mut h = SumHistogram::default();
-        h.count(&img, &closed);
+        let sum = h.count(&img, &closed);
         let mut naive = [0u64; 511];
         for (&i, &c) in img.iter().zip(&closed) {
             naive[usize::from(i) + usize::from(c)] += 1;
         }
         assert_eq!(h.of_sum(), &naive);
-        assert_eq!(
-            pixel_sum(&img),
-            img.iter().map(|&p| u64::from(p)).sum::<u64>()
-        );
+        let exact = img.iter().map(|&p| u64::from(p)).sum::<u64>();
+        assert_eq!(sum, exact, "the pixel sum of eq. 2.7");
     }
 }
