@@ -1,7 +1,7 @@
 //! The fast CPU front end equals the reference bit for bit (docs/reference.md 2): every stage image,
 //! the gain table, the threshold and the exact moments, on property-test corpora and on held-out
-//! 640x480 frames, with the kernels of every instruction set the CPU has; and in steady state it
-//! allocates nothing.
+//! 640x480 frames, with the kernels of every instruction set the CPU has (NEON too, in the
+//! aarch64 build that `.ci/run` runs under qemu-user); and in steady state it allocates nothing.
 
 use ibvs::fast::{FastExtractor, Isa, MorphScheme};
 use ibvs::frames::FrameProcessor;
@@ -239,6 +239,38 @@ fn an_instruction_set_the_cpu_lacks_is_an_error() {
             }
         }
     }
+}
+
+/// Each target offers only its own sets: on aarch64 the baseline and NEON (the default), none of
+/// x86_64's; on x86_64 never NEON, which is refused like any set the CPU lacks.
+#[test]
+fn each_target_offers_only_its_own_instruction_sets() {
+    for isa in Isa::ALL {
+        assert_eq!(Isa::from_name(isa.name()), Some(isa));
+    }
+    let supported: Vec<Isa> = Isa::supported().collect();
+    assert_eq!(supported.first(), Some(&Isa::Baseline));
+    assert!(supported.contains(&Isa::detect()));
+    #[cfg(target_arch = "aarch64")]
+    {
+        assert_eq!(supported, [Isa::Baseline, Isa::Neon]);
+        assert_eq!(Isa::detect(), Isa::Neon);
+        assert_eq!(
+            FastExtractor::with_params(Params::default()).isa(),
+            Isa::Neon
+        );
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(!supported.contains(&Isa::Neon));
+        let e = FastExtractor::with_params(Params::default())
+            .with_isa(Isa::Neon)
+            .unwrap_err();
+        assert_eq!(e.0, Isa::Neon);
+        assert!(e.to_string().contains("neon"), "{e}");
+    }
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    assert_eq!(supported, [Isa::Baseline]);
 }
 
 #[test]

@@ -29,8 +29,8 @@ pub struct Args {
     /// Frames per GPU submission in the batched run.
     #[arg(long, default_value_t = ibvs::gpu::DEFAULT_BATCH)]
     batch: usize,
-    /// Instruction set of the fast CPU path (`baseline`, `avx2`, `avx512`; default: the
-    /// detected one). One the CPU lacks is an error.
+    /// Instruction set of the fast CPU path (`baseline`, `avx2`, `avx512` on x86_64; `baseline`,
+    /// `neon` on aarch64; default: the detected one). One the CPU lacks is an error.
     #[arg(long, value_parser = parse_isa)]
     isa: Option<Isa>,
     /// How the fast CPU path forms the closing's disk (`chords`, `decomposed`).

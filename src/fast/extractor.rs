@@ -15,27 +15,38 @@ use image::GrayImage;
 use std::time::{Duration, Instant};
 
 /// The instruction set the kernels were compiled for, chosen once at run time.
+///
+/// The kernels are the same portable code (plus a few intrinsics of the target's own vector
+/// unit) compiled once per set; each set gives outputs bit-identical to the reference's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
-    /// The target's baseline (SSE2 on x86_64).
+    /// The target's baseline: SSE2 on x86_64. On aarch64 the baseline already includes NEON,
+    /// so this is the same NEON code as [`Isa::Neon`] there (the same build of the same
+    /// kernels, under another name).
     Baseline,
     /// AVX2 with BMI1/2, POPCNT and LZCNT (x86_64, detected at run time).
     Avx2,
     /// AVX-512 F/BW/VL/DQ/VBMI on top of [`Isa::Avx2`] (x86_64, detected at run time): the
     /// same kernels on 64-byte vectors.
     Avx512,
+    /// NEON (Advanced SIMD) on aarch64, detected at run time: 16-byte vectors, and NEON in
+    /// place of SSE2 for the few explicit intrinsics. NEON is part of the aarch64 baseline, so
+    /// this compiles to the same code as [`Isa::Baseline`] there; it is the default on aarch64
+    /// and names the vector unit that runs. Never supported on x86_64.
+    Neon,
 }
 
 impl Isa {
-    /// Every instruction set, from the baseline up.
-    pub const ALL: [Isa; 3] = [Isa::Baseline, Isa::Avx2, Isa::Avx512];
+    /// Every instruction set: the baseline, then x86_64's from the smallest up, then aarch64's.
+    pub const ALL: [Isa; 4] = [Isa::Baseline, Isa::Avx2, Isa::Avx512, Isa::Neon];
 
-    /// The name used on the command line and in reports: `baseline`, `avx2`, `avx512`.
+    /// The name used on the command line and in reports: `baseline`, `avx2`, `avx512`, `neon`.
     pub fn name(self) -> &'static str {
         match self {
             Isa::Baseline => "baseline",
             Isa::Avx2 => "avx2",
             Isa::Avx512 => "avx512",
+            Isa::Neon => "neon",
         }
     }
 
@@ -44,7 +55,8 @@ impl Isa {
         Isa::ALL.into_iter().find(|i| i.name() == name)
     }
 
-    /// Whether this CPU runs the kernels of `self`.
+    /// Whether this CPU runs the kernels of `self`: the baseline always, the x86_64 sets only
+    /// on x86_64 and [`Isa::Neon`] only on aarch64, each where the CPU reports its features.
     pub fn is_supported(self) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
@@ -61,9 +73,18 @@ impl Isa {
                         && has!("avx512dq")
                         && has!("avx512vbmi")
                 }
+                Isa::Neon => false,
             }
         }
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(target_arch = "aarch64")]
+        {
+            match self {
+                Isa::Baseline => true,
+                Isa::Neon => std::arch::is_aarch64_feature_detected!("neon"),
+                Isa::Avx2 | Isa::Avx512 => false,
+            }
+        }
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
         {
             self == Isa::Baseline
         }
@@ -74,13 +95,15 @@ impl Isa {
         Isa::ALL.into_iter().filter(|isa| isa.is_supported())
     }
 
-    /// The instruction set used by default: AVX2 where the CPU has it, else the baseline.
-    /// [`Isa::Avx512`] is not the default: on the AMD Zen 4 this was measured on, which splits
-    /// 512-bit operations in two, it was no faster (see `benches/RESULTS.md`); choose it with
-    /// [`FastExtractor::with_isa`].
+    /// The instruction set used by default: on x86_64 AVX2 where the CPU has it, on aarch64
+    /// NEON, else the baseline. [`Isa::Avx512`] is not the default: on the AMD Zen 4 this was
+    /// measured on, which splits 512-bit operations in two, it was no faster (see
+    /// `benches/RESULTS.md`); choose it with [`FastExtractor::with_isa`].
     pub fn detect() -> Self {
         if Isa::Avx2.is_supported() {
             Isa::Avx2
+        } else if Isa::Neon.is_supported() {
+            Isa::Neon
         } else {
             Isa::Baseline
         }
@@ -259,6 +282,22 @@ unsafe fn run_frame_avx512<C: Clock>(
     run_frame(b, params, px, clock)
 }
 
+/// [`run_frame`] compiled for NEON. NEON is part of the aarch64 baseline, so this is the same
+/// code as the baseline's; the wrapper keeps the dispatch of [`Isa::Neon`] explicit.
+///
+/// # Safety
+/// The CPU must support NEON.
+#[cfg(target_arch = "aarch64")]
+#[target_feature(enable = "neon")]
+unsafe fn run_frame_neon<C: Clock>(
+    b: &mut Buffers,
+    params: &Params,
+    px: &[u8],
+    clock: &mut C,
+) -> Result<Outcome, VisionError> {
+    run_frame(b, params, px, clock)
+}
+
 /// The fast CPU front end (docs/reference.md 2): closing by the union of chords, fused gain and
 /// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
 ///
@@ -375,6 +414,10 @@ impl FastExtractor {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Isa::Avx512` is only chosen when the CPU reports every feature it enables.
             Isa::Avx512 => unsafe { run_frame_avx512(b, &params, px, clock) },
+            #[cfg(target_arch = "aarch64")]
+            // SAFETY: `Isa::Neon` is only chosen when the CPU reports NEON.
+            Isa::Neon => unsafe { run_frame_neon(b, &params, px, clock) },
+            // The baseline; the sets of other targets never get here (`with_isa` refuses them).
             _ => run_frame(b, &params, px, clock),
         }?;
         Ok((out, b))
