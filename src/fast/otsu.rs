@@ -18,7 +18,8 @@ pub fn object_limit(gain: &GainTable, t: u8) -> u16 {
     gain.table.partition_point(|&e| e <= t) as u16
 }
 
-/// Packs 64 bytes (0x00 / 0xFF) into a word, byte `j` to bit `j`.
+/// Packs 64 bytes (0x00 / 0xFF) into a word, byte `j` to bit `j`: the top bit of each byte, as
+/// [`pack64_scalar`] does, with the target's vector unit where it has one.
 #[inline(always)]
 fn pack64(bytes: &[u8; 64]) -> u64 {
     #[cfg(target_arch = "x86_64")]
@@ -34,14 +35,54 @@ fn pack64(bytes: &[u8; 64]) -> u64 {
         }
         out
     }
-    #[cfg(not(target_arch = "x86_64"))]
+    #[cfg(all(target_arch = "aarch64", target_feature = "neon"))]
     {
-        let mut out = 0u64;
-        for (j, &b) in bytes.iter().enumerate() {
-            out |= u64::from(b >> 7) << j;
+        use std::arch::aarch64::{
+            uint8x16_t, vandq_u8, vcltzq_s8, vgetq_lane_u64, vld1q_u8, vpaddq_u8,
+            vreinterpretq_s8_u8, vreinterpretq_u64_u8,
+        };
+        // Lane `i` of a vector weighs bit `i % 8`: after three rounds of pairwise sums of
+        // disjoint bits, byte `g` of the result holds bytes `8g..8g + 8` as bits 0 to 7.
+        const WEIGHTS: [u8; 16] = [1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128];
+        // SAFETY: NEON is enabled for this build (`target_feature = "neon"`, part of the
+        // aarch64 baseline); each load reads 16 in-bounds bytes, of `WEIGHTS` or of `bytes`.
+        unsafe {
+            let weights = vld1q_u8(WEIGHTS.as_ptr());
+            // 0xFF where the byte's top bit is set, weighed by its lane.
+            let bits = |k: usize| -> uint8x16_t {
+                let v = vld1q_u8(bytes.as_ptr().add(16 * k));
+                vandq_u8(vcltzq_s8(vreinterpretq_s8_u8(v)), weights)
+            };
+            let low = vpaddq_u8(bits(0), bits(1));
+            let high = vpaddq_u8(bits(2), bits(3));
+            let quads = vpaddq_u8(low, high);
+            vgetq_lane_u64::<0>(vreinterpretq_u64_u8(vpaddq_u8(quads, quads)))
         }
-        out
     }
+    #[cfg(not(any(
+        target_arch = "x86_64",
+        all(target_arch = "aarch64", target_feature = "neon")
+    )))]
+    {
+        pack64_scalar(bytes)
+    }
+}
+
+/// [`pack64`] one byte at a time: the top bit of byte `j` to bit `j` (the fallback of targets
+/// without a vector version, and the reference of its tests).
+#[cfg(any(
+    test,
+    not(any(
+        target_arch = "x86_64",
+        all(target_arch = "aarch64", target_feature = "neon")
+    ))
+))]
+fn pack64_scalar(bytes: &[u8; 64]) -> u64 {
+    let mut out = 0u64;
+    for (j, &b) in bytes.iter().enumerate() {
+        out |= u64::from(b >> 7) << j;
+    }
+    out
 }
 
 /// Writes the object mask of a frame: pixel object where `I + C < limit` (dark polarity) or
@@ -80,5 +121,47 @@ pub fn binarize_bits(img: &[u8], closed: &[u8], limit: u16, polarity: Polarity, 
             bits[word] = v;
         }
         clear_tail(bits, w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The vector [`pack64`] equals the scalar one on every byte value in every lane, on the
+    /// masks it is given (0x00 / 0xFF) and on arbitrary bytes (only the top bit counts).
+    #[test]
+    fn pack64_equals_the_scalar_packing() {
+        let mut rng = ChaCha8Rng::seed_from_u64(64);
+        let mut cases: Vec<[u8; 64]> = Vec::new();
+        for j in 0..64 {
+            for v in [0x00, 0x7F, 0x80, 0xFF] {
+                let mut one = [0u8; 64];
+                one[j] = v;
+                cases.push(one);
+                let mut all_but = [0xFFu8; 64];
+                all_but[j] = v;
+                cases.push(all_but);
+            }
+        }
+        for _ in 0..2000 {
+            let mut b = [0u8; 64];
+            if rng.gen_bool(0.5) {
+                b.iter_mut()
+                    .for_each(|x| *x = if rng.r#gen() { 0xFF } else { 0 });
+            } else {
+                rng.fill(&mut b[..]);
+            }
+            cases.push(b);
+        }
+        for b in &cases {
+            assert_eq!(pack64(b), pack64_scalar(b), "{b:?}");
+        }
+        assert_eq!(pack64(&[0xFF; 64]), u64::MAX);
+        let mut first_and_last = [0u8; 64];
+        (first_and_last[0], first_and_last[63]) = (0xFF, 0xFF);
+        assert_eq!(pack64(&first_and_last), 1 | 1 << 63);
     }
 }
