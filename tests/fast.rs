@@ -443,17 +443,21 @@ fn a_frame_pool_stops_cleanly_on_a_read_error_and_on_request() {
     ));
 }
 
+/// A pool of two fast-path workers for 640x480 frames.
+fn vga_pool() -> ibvs::frames::FramePool {
+    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
+        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
+    };
+    let two = std::num::NonZeroUsize::new(2).unwrap();
+    ibvs::frames::FramePool::new(two, 640, 480, make).unwrap()
+}
+
 /// In steady state a pool allocates nothing per frame on the calling thread (the counter sees
 /// only this thread; the workers run the fast path, whose frames allocate nothing, above).
 #[test]
 fn a_frame_pool_allocates_nothing_per_frame_in_steady_state() {
-    use ibvs::frames::FramePool;
-    use std::num::NonZeroUsize;
     let img = frame(640, 480, Kind::Object, 11);
-    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
-        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
-    };
-    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let mut pool = vga_pool();
     let mut run = |frames: usize| {
         let mut left = frames;
         pool.run(
@@ -477,13 +481,9 @@ fn a_frame_pool_allocates_nothing_per_frame_in_steady_state() {
 
 #[test]
 fn a_frame_pool_whose_workers_read_allocates_nothing_per_frame_on_any_thread() {
-    use ibvs::frames::{FramePool, FrameReader, StreamFormat};
-    use std::num::NonZeroUsize;
+    use ibvs::frames::{FrameReader, StreamFormat};
     let img = frame(640, 480, Kind::Object, 12);
-    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
-        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
-    };
-    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let mut pool = vga_pool();
     let data: std::sync::Arc<[u8]> = img.as_raw().repeat(48).into();
     // Allocations of a run over `frames` frames, on the calling thread and the workers.
     let mut run = |frames: u64| {
@@ -528,14 +528,10 @@ fn assert_no_allocation_per_frame(mut run: impl FnMut(u64) -> usize) {
 
 #[test]
 fn a_frame_pool_reading_a_file_by_position_allocates_nothing_per_frame_on_any_thread() {
-    use ibvs::frames::{FrameFile, FramePool};
+    use ibvs::frames::FrameFile;
     use std::io::Write;
-    use std::num::NonZeroUsize;
     let img = frame(640, 480, Kind::Object, 12);
-    let make = || -> Result<Box<dyn FeatureExtractor>, vision::VisionError> {
-        Ok(Box::new(FastExtractor::new(640, 480, Params::default())))
-    };
-    let mut pool = FramePool::new(NonZeroUsize::new(2).unwrap(), 640, 480, make).unwrap();
+    let mut pool = vga_pool();
     let mut file = tempfile::tempfile().unwrap();
     file.write_all(&img.as_raw().repeat(48)).unwrap();
     std::io::Seek::rewind(&mut file).unwrap();

@@ -1008,6 +1008,11 @@ mod tests {
 
     const MODES: [Mode; 2] = [Mode::InTurn, Mode::Indexed];
 
+    /// Every thread count the tests use, with every mode.
+    fn cases() -> impl Iterator<Item = (usize, Mode)> {
+        [1, 2, 3, 8].into_iter().flat_map(|t| MODES.map(|m| (t, m)))
+    }
+
     /// A run over `n` frames whose workers read as `mode` says; the emitted `(index, sum,
     /// threshold)` and the outcome.
     fn run_workers(
@@ -1082,7 +1087,7 @@ mod tests {
 
     #[test]
     fn a_read_error_comes_after_every_frame_before_it() {
-        for (threads, mode) in [1, 2, 3, 8].into_iter().flat_map(|t| MODES.map(|m| (t, m))) {
+        for (threads, mode) in cases() {
             let mut pool = pool(threads, None);
             // By index, frames after the failed one read well, and are not emitted.
             let (seen, r) = run_workers(&mut pool, mode, 40, Some(17), None, None);
@@ -1104,7 +1109,7 @@ mod tests {
 
     #[test]
     fn emit_stops_early_or_fails_and_the_pool_stays_usable() {
-        for (threads, mode) in [1, 2, 3, 8].into_iter().flat_map(|t| MODES.map(|m| (t, m))) {
+        for (threads, mode) in cases() {
             let mut pool = pool(threads, None);
             let (seen, r) = run_workers(&mut pool, mode, 40, None, Some(11), None);
             assert_eq!(r, Ok(12), "{threads} threads, {mode:?}");

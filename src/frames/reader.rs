@@ -161,13 +161,7 @@ impl<R: BufRead> FrameReader<R> {
 
     fn gray8(&mut self, frame: &mut [u8]) -> Result<bool, ReadError> {
         let got = read_full(&mut self.input, frame).map_err(|e| self.io(e))?;
-        if got == 0 {
-            return Ok(false);
-        }
-        if got < frame.len() {
-            return Err(self.truncated(got, frame.len(), ""));
-        }
-        Ok(true)
+        raw_frame(got, frame.len(), &self.name, self.index)
     }
 
     /// One byte of the header, counted against [`MAX_PGM_HEADER_BYTES`]; `None` at the end.
@@ -261,6 +255,23 @@ impl<R: BufRead> FrameReader<R> {
     }
 }
 
+/// The outcome of reading a raw frame of `expected` bytes, of which `got` arrived: `Ok(false)`
+/// for none (the input ended between frames), frame `index` truncated for some, `Ok(true)` for
+/// all.
+fn raw_frame(got: usize, expected: usize, stream: &str, index: u64) -> Result<bool, ReadError> {
+    match got {
+        0 => Ok(false),
+        n if n < expected => Err(ReadError::Truncated {
+            stream: stream.to_string(),
+            index,
+            got: n,
+            expected,
+            what: "",
+        }),
+        _ => Ok(true),
+    }
+}
+
 /// Fills `buf` completely; `Ok(n)` with `n < buf.len()` only at the end of the input.
 fn read_full(input: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
     let mut got = 0;
@@ -342,31 +353,12 @@ impl FrameFile {
         else {
             return Ok(false);
         };
-        let mut got = 0;
-        while got < frame.len() {
-            match self.read_chunk(&mut frame[got..], offset + got as u64) {
-                Ok(0) => break,
-                Ok(n) => got += n,
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(source) => {
-                    return Err(ReadError::Io {
-                        stream: self.name.clone(),
-                        source,
-                    });
-                }
-            }
-        }
-        match got {
-            0 => Ok(false),
-            n if n < frame.len() => Err(ReadError::Truncated {
-                stream: self.name.clone(),
-                index,
-                got: n,
-                expected: frame.len(),
-                what: "",
-            }),
-            _ => Ok(true),
-        }
+        let mut at = At { file: self, offset };
+        let got = read_full(&mut at, frame).map_err(|source| ReadError::Io {
+            stream: self.name.clone(),
+            source,
+        })?;
+        raw_frame(got, frame.len(), &self.name, index)
     }
 
     #[cfg(unix)]
@@ -377,6 +369,22 @@ impl FrameFile {
     #[cfg(windows)]
     fn read_chunk(&self, buf: &mut [u8], offset: u64) -> io::Result<usize> {
         std::os::windows::fs::FileExt::seek_read(&self.file, buf, offset)
+    }
+}
+
+/// A [`FrameFile`] read from `offset` on, by position, as a [`Read`].
+#[cfg(any(unix, windows))]
+struct At<'a> {
+    file: &'a FrameFile,
+    offset: u64,
+}
+
+#[cfg(any(unix, windows))]
+impl Read for At<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.file.read_chunk(buf, self.offset)?;
+        self.offset += n as u64;
+        Ok(n)
     }
 }
 
