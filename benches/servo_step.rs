@@ -2,11 +2,11 @@
 //! (the law, the depth estimate from forward kinematics and resolved-rate control).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ibvs::control::{CameraModel, ControlConfig, Method};
+use ibvs::control::{CameraModel, ControlConfig, LawSettings};
+use ibvs::image::{GrayImage, Luma};
 use ibvs::robot::Chain;
-use ibvs::servo::{Servo, ServoSettings, View};
 use ibvs::vision::RawMoments;
-use image::{GrayImage, Luma};
+use ibvs::{Seen, Servo};
 use std::hint::black_box;
 
 /// A dark rectangle's mask, turned by `turn` radians about (cx, cy).
@@ -36,26 +36,27 @@ fn benches(c: &mut Criterion) {
         u0: 319.5,
         v0: 239.5,
     };
-    let taught = View {
-        moments: RawMoments::of_mask(&mask(319.5, 239.5, 0.77)),
+    let seen = |m: &GrayImage| Seen {
+        moments: RawMoments::of_mask(m),
         mask: None,
-        points: None,
+        corners: None,
     };
-    let current = View {
-        moments: RawMoments::of_mask(&mask(250.0, 200.0, 0.3)),
-        mask: None,
-        points: None,
-    };
-    for method in [Method::Thesis, Method::Tahri] {
-        let cfg = ControlConfig {
-            method,
-            ..ControlConfig::default()
-        };
-        let mut servo = Servo::new(chain.clone(), &cfg, camera, ServoSettings::default());
-        servo.teach(&taught, &q).unwrap();
+    let taught = seen(&mask(319.5, 239.5, 0.77));
+    let current = seen(&mask(250.0, 200.0, 0.3));
+    let cfg = ControlConfig::default();
+    for law in [
+        LawSettings::Thesis(cfg.thesis()),
+        LawSettings::Tahri(cfg.tahri()),
+    ] {
+        let mut servo = Servo::builder(chain.clone(), camera)
+            .law(law)
+            .build()
+            .unwrap();
+        let depth = servo.depth(&q).unwrap();
+        servo.teach_seen(taught.clone(), depth).unwrap();
         c.bench_function(
             &format!("servo step, control part ({})", servo.law_name()),
-            |b| b.iter(|| servo.step_view(black_box(&current), black_box(&q))),
+            |b| b.iter(|| servo.step_seen(black_box(current.clone()), black_box(&q), None)),
         );
     }
 }

@@ -10,11 +10,10 @@
 //! test frame and a copy of it shifted by 20 pixels. It prints the joint velocities to command
 //! for the next control period, or why the robot must stop.
 
-use ibvs::control::{CameraModel, ControlConfig};
+use ibvs::control::CameraModel;
 use ibvs::fast::FastExtractor;
-use ibvs::robot::Chain;
-use ibvs::servo::{Action, Servo, ServoSettings};
-use ibvs::vision::{Params, load_gray};
+use ibvs::vision::load_gray;
+use ibvs::{Action, Scenario, Servo};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -26,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let current = match args.get(1) {
         Some(p) => load_gray(std::path::Path::new(p))?,
         // The same view, the object 20 px further right and down.
-        None => image::GrayImage::from_fn(taught.width(), taught.height(), |u, v| {
+        None => ibvs::image::GrayImage::from_fn(taught.width(), taught.height(), |u, v| {
             *taught.get_pixel(u.saturating_sub(20), v.saturating_sub(20))
         }),
     };
@@ -40,25 +39,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<_, _>>()
         .map_err(|e| format!("joints {joints:?}: {e}"))?;
 
-    let urdf = std::fs::read_to_string("robots/motoman_upj.urdf")?;
-    let chain = Chain::from_urdf_str(&urdf, "base_link", "camera_optical_frame")?;
+    // The arm, law and loop settings of the built-in task 1 (the tuned gains); the camera model
+    // from the frame's size.
+    let task = Scenario::load("task1")?;
     let camera = CameraModel {
         focal: 1081.0,
         u0: (f64::from(taught.width()) - 1.0) / 2.0,
         v0: (f64::from(taught.height()) - 1.0) / 2.0,
     };
-    let mut servo = Servo::new(
-        chain,
-        &ControlConfig::default(),
-        camera,
-        ServoSettings::default(),
-    );
-    let mut front = FastExtractor::with_params(Params::default());
+    let mut servo = Servo::builder(task.chain()?, camera)
+        .law(task.control.law()?)
+        .settings(task.servo_settings())
+        .front_end(&task.vision)
+        .build()?;
+    let mut front = FastExtractor::with_params(task.vision);
 
-    let (desired, depth) = servo.teach_frame(&mut front, &taught, &q)?;
+    let taught = servo.teach(&mut front, &taught, &q)?;
+    let f = taught.features;
     println!(
-        "taught: xg {:.1} px, yg {:.1} px, area {:.0} px, depth estimate {depth:.3} m",
-        desired[0], desired[1], desired[2]
+        "taught: xg {:.1} px, yg {:.1} px, area {:.0} px, depth estimate {:.3} m",
+        f[0], f[1], f[2], taught.depth
     );
     let tick = servo.step(&mut front, &current, &q);
     if let Some(law) = &tick.law {

@@ -39,8 +39,17 @@ pub use frames::{FramePool, FrameProcessor};
 #[cfg(feature = "gpu")]
 pub use gpu::{GpuContext, GpuError, GpuExtractor};
 pub use robot::{Chain, RobotError};
-pub use servo::{Action, Servo, ServoError, ServoSettings, Stop, StopCause, Tick, View};
-pub use sim::{Scenario, SimError, simulate};
+pub use servo::{
+    Action, DepthSource, Seen, Servo, ServoBuilder, ServoError, ServoSettings, Stop, StopCause,
+    Taught, Tick,
+};
+pub use sim::{Placement, RunOptions, RunResult, Scenario, SimError, simulate};
+
+/// The image crate the API speaks in (`GrayImage`), at the version `ibvs` is built with.
+pub use image;
+/// The linear algebra crate the API speaks in (`DVector`, `Isometry3`, ...), at the version
+/// `ibvs` is built with.
+pub use nalgebra;
 pub use vision::{
     CentralMoments, FeatureExtractor, FrameResult, Params, RawMoments, ReferenceExtractor,
     VisionError,

@@ -208,14 +208,13 @@ fn servo_loop(
     let taught = law.teach(&Observation {
         moments: &m,
         mask: Some(&mask),
-        points: None,
         camera: camera(),
         depth: goal.depth_estimate(),
     });
     let mut run = Run {
         steps: Vec::new(),
         final_pose: start,
-        result: taught,
+        result: taught.map(|_| ()),
     };
     if run.result.is_err() {
         return run;
@@ -226,7 +225,6 @@ fn servo_loop(
         let obs = Observation {
             moments: &m,
             mask: Some(&mask),
-            points: None,
             camera: camera(),
             depth: pose.depth_estimate(),
         };
@@ -295,7 +293,7 @@ fn thesis_sequencer_converges_from_task1_like_start() {
     // Far, off to the top-left, tilted about the camera's y axis by 30 deg: the object starts
     // partly outside the image, as in Table 5-1's task 1.
     let start = Pose::viewing(Vector3::zeros(), 0.0, 0.0, -0.52, -278.0, -200.0, 1.0);
-    let mut law = Sequencer::new(ControlConfig::default());
+    let mut law = Sequencer::new(ControlConfig::default().thesis());
     let initial = rect().image(&start).unwrap();
     let outside = initial
         .iter()
@@ -328,10 +326,13 @@ fn thesis_sequencer_converges_from_task1_like_start() {
     // barely see one tilt direction); stage 4 keeps sx, sy regulated and removes it
     // (`stage4_holds_tilt`). Without that the run ends about 29 mm and 3.3 deg off.
     assert!(dt < 5e-3 && dr < 1.0, "pose error {dt} m {dr} deg");
-    let mut thesis_only = Sequencer::new(ControlConfig {
-        stage4_tilt: ibvs::control::Stage4Tilt::Free,
-        ..ControlConfig::default()
-    });
+    let mut thesis_only = Sequencer::new(
+        ControlConfig {
+            stage4_tilt: ibvs::control::Stage4Tilt::Free,
+            ..ControlConfig::default()
+        }
+        .thesis(),
+    );
     let run = servo_loop(&mut thesis_only, &rect(), goal_pose(), start, 0.1, 3000);
     assert!(run.steps.last().unwrap().converged);
     let (dt4, dr4) = run.final_pose.error_to(&goal_pose());
@@ -410,7 +411,7 @@ fn controller_rows_match_the_kinematic_camera_finite_differences() {
 }
 
 fn rect_obs_run(start: Pose, cfg: ControlConfig, max: usize) -> Run {
-    let mut law = make_law(&cfg);
+    let mut law = make_law(&cfg.law().unwrap(), 10).unwrap();
     servo_loop(law.as_mut(), &rect(), goal_pose(), start, 0.1, max)
 }
 
@@ -576,7 +577,6 @@ fn obs<'a>(m: &'a RawMoments, depth: f64) -> Observation<'a> {
     Observation {
         moments: m,
         mask: None,
-        points: None,
         camera: camera(),
         depth,
     }
@@ -586,7 +586,7 @@ fn obs<'a>(m: &'a RawMoments, depth: f64) -> Observation<'a> {
 fn degenerate_inputs_are_errors_never_nan() {
     let view = |t: &Target, p: &Pose| RawMoments::of_mask(&rasterize(&t.image(p).unwrap()));
     let m = view(&rect(), &goal_pose());
-    let mut law = Sequencer::new(ControlConfig::default());
+    let mut law = Sequencer::new(ControlConfig::default().thesis());
     assert_eq!(law.step(&obs(&m, 0.5)), Err(ControlError::NotTaught));
     assert!(matches!(
         law.teach(&obs(&m, f64::NAN)),
@@ -614,7 +614,7 @@ fn degenerate_inputs_are_errors_never_nan() {
         &square,
         &Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.0),
     );
-    let mut law2 = Sequencer::new(ControlConfig::default());
+    let mut law2 = Sequencer::new(ControlConfig::default().thesis());
     let e = law2.teach(&obs(&sq, 0.5)).unwrap_err();
     assert!(
         matches!(
@@ -624,10 +624,16 @@ fn degenerate_inputs_are_errors_never_nan() {
         "{e}"
     );
     // The point law needs the mask and says so.
-    let mut pts = make_law(&ControlConfig {
-        method: Method::Points,
-        ..ControlConfig::default()
-    });
+    let mut pts = make_law(
+        &ControlConfig {
+            method: Method::Points,
+            ..ControlConfig::default()
+        }
+        .law()
+        .unwrap(),
+        10,
+    )
+    .unwrap();
     assert!(matches!(
         pts.teach(&obs(&m, 0.5)),
         Err(ControlError::MaskRequired { .. })
@@ -647,7 +653,7 @@ fn config_rejects_unknown_keys_and_out_of_range_values_naming_the_key() {
     assert!(e.to_string().contains("ransac"), "{e}");
     let cfg = ControlConfig::from_toml_str("method = \"points\"\nc1 = 4.0\n").unwrap();
     assert_eq!((cfg.method, cfg.c1, cfg.c2), (Method::Points, 4.0, 10.0));
-    assert_eq!(make_law(&cfg).name(), "points");
+    assert_eq!(make_law(&cfg.law().unwrap(), 10).unwrap().name(), "points");
 }
 
 #[test]
@@ -684,14 +690,13 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
         method: Method::Points,
         ..ControlConfig::default()
     };
-    let mut law = make_law(&cfg);
+    let mut law = make_law(&cfg.law().unwrap(), 10).unwrap();
     let goal = goal_pose();
     let mask = rasterize(&rect().image(&goal).unwrap());
     let m = RawMoments::of_mask(&mask);
     law.teach(&Observation {
         moments: &m,
         mask: Some(&mask),
-        points: None,
         camera: camera(),
         depth: 0.5,
     })
@@ -710,7 +715,6 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
         .step(&Observation {
             moments: &m5,
             mask: Some(&mask5),
-            points: None,
             camera: camera(),
             depth: 0.5,
         })
@@ -727,12 +731,11 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
             .contains("5 corners found where 4 were taught")
     );
     // The moment law is not stopped by the same view.
-    let mut thesis = Sequencer::new(ControlConfig::default());
+    let mut thesis = Sequencer::new(ControlConfig::default().thesis());
     thesis
         .teach(&Observation {
             moments: &m,
             mask: None,
-            points: None,
             camera: camera(),
             depth: 0.5,
         })
@@ -742,7 +745,6 @@ fn points_law_stops_on_a_corner_count_mismatch_table_5_4() {
             .step(&Observation {
                 moments: &m5,
                 mask: None,
-                points: None,
                 camera: camera(),
                 depth: 0.5
             })
@@ -818,7 +820,7 @@ fn date_core_converges_with_the_thesis_sequencer() {
     let date = Target::date_core(0.12, 0.06);
     let goal = Pose::looking_down(Vector3::new(0.0, 0.0, 0.5), 0.0);
     let start = Pose::viewing(Vector3::zeros(), -0.2, 0.4, 0.0, -160.0, -110.0, 0.8);
-    let mut law = Sequencer::new(ControlConfig::default());
+    let mut law = Sequencer::new(ControlConfig::default().thesis());
     let run = servo_loop(&mut law, &date, goal, start, 0.1, 3000);
     run.result.clone().unwrap();
     assert!(

@@ -14,7 +14,6 @@ use ibvs::fast::FastExtractor;
 use ibvs::frames::{FrameReader, StreamFormat};
 use ibvs::robot::UrdfTree;
 use ibvs::sim::Scenario;
-use ibvs::sim::scenario::Source;
 use ibvs::vision::{FeatureExtractor, MemoryBudget, Params, ReferenceExtractor, decode_gray};
 use image::GrayImage;
 use proptest::prelude::*;
@@ -254,10 +253,6 @@ fn fuzz_scenario_toml() {
         .map(|e| std::fs::read(e.unwrap().path()).unwrap())
         .collect();
     corpus.sort();
-    let source = Source {
-        label: "fuzz".into(),
-        dir: None,
-    };
     fuzz("scenario", &corpus, |bytes| {
         let Ok(text) = std::str::from_utf8(bytes) else {
             return Ok(());
@@ -266,7 +261,7 @@ fn fuzz_scenario_toml() {
             return Ok(());
         };
         let mut front = FastExtractor::with_params(sc.vision);
-        let _ = ibvs::sim::run::check(&sc, &source, &mut front);
+        let _ = ibvs::sim::run::check(&sc, &mut front);
         Ok(())
     });
 }

@@ -304,13 +304,12 @@ fn backend_gpu_opens_the_gpu() {
 fn frames_of_every_builtin_scenario_equal_the_cpu() {
     let Some(ctx) = gpu() else { return };
     for (name, _) in ibvs::sim::BUILTIN {
-        let (sc, source) = ibvs::sim::Scenario::load(name).expect("built-in scenario");
+        let sc = ibvs::sim::Scenario::load(name).expect("built-in scenario");
         let mut cpu = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, sc.vision)
             .expect("CPU backend")
             .extractor;
         let result = ibvs::sim::simulate(
             &sc,
-            &source,
             cpu.as_mut(),
             &ibvs::sim::RunOptions::default(),
             &mut |_, _, _| {},
@@ -327,7 +326,7 @@ fn frames_of_every_builtin_scenario_equal_the_cpu() {
 #[test]
 fn task1_log_is_identical_on_gpu_and_cpu() {
     let Some(ctx) = gpu() else { return };
-    let (sc, source) = ibvs::sim::Scenario::load("task1").expect("built-in scenario");
+    let sc = ibvs::sim::Scenario::load("task1").expect("built-in scenario");
     let dir = tempfile::tempdir().expect("temp dir");
     let mut logs = Vec::new();
     let mut cpu = ibvs::backend::open(ibvs::backend::BackendKind::Cpu, sc.vision)
@@ -341,8 +340,7 @@ fn task1_log_is_identical_on_gpu_and_cpu() {
             skip_frames: true,
             ..Default::default()
         };
-        let result =
-            ibvs::sim::simulate(&sc, &source, ex, &options, &mut |_, _, _| {}).expect("simulation");
+        let result = ibvs::sim::simulate(&sc, ex, &options, &mut |_, _, _| {}).expect("simulation");
         assert!(result.converged, "{label}: task1 converges");
         let out = dir.path().join(label);
         ibvs::sim::output::write_run(&result, &out, false).expect("outputs");

@@ -9,19 +9,12 @@ use ibvs::sim::{RunOptions, RunResult, Scenario, simulate};
 use std::path::Path;
 
 fn run(name: &str, edit: impl Fn(&mut Scenario)) -> RunResult {
-    let (mut sc, source) = Scenario::load(name).unwrap();
+    let mut sc = Scenario::load(name).unwrap();
     edit(&mut sc);
     let mut ex = backend::open(BackendKind::Cpu, sc.vision)
         .unwrap()
         .extractor;
-    simulate(
-        &sc,
-        &source,
-        ex.as_mut(),
-        &RunOptions::default(),
-        &mut |_, _, _| {},
-    )
-    .unwrap()
+    simulate(&sc, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {}).unwrap()
 }
 
 fn texts(dir: &Path, stem: &str) -> Vec<String> {

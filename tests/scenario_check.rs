@@ -22,14 +22,13 @@ fn variant(dir: &std::path::Path, name: &str, from: &str, to: &str) -> std::path
 /// What a run does with the scenario, one iteration: `Ok(())` when it simulated a frame
 /// without stopping on it (other than by converging), else why not.
 fn run_once(path: &std::path::Path) -> Result<(), String> {
-    let (sc, source) = Scenario::load(path.to_str().unwrap()).map_err(|e| e.to_string())?;
+    let sc = Scenario::load(path.to_str().unwrap()).map_err(|e| e.to_string())?;
     let mut ex = FastExtractor::with_params(sc.vision);
     let opts = RunOptions {
         max_iterations: Some(1),
         skip_frames: true,
     };
-    let r = simulate(&sc, &source, &mut ex, &opts, &mut |_, _, _| {})
-        .map_err(|e| ibvs::error_chain(&e))?;
+    let r = simulate(&sc, &mut ex, &opts, &mut |_, _, _| {}).map_err(|e| ibvs::error_chain(&e))?;
     if r.iterations == 0 && !r.converged {
         return Err(r.reason.detail);
     }
@@ -37,9 +36,9 @@ fn run_once(path: &std::path::Path) -> Result<(), String> {
 }
 
 fn check_file(path: &std::path::Path) -> Result<(), SimError> {
-    let (sc, source) = Scenario::load(path.to_str().unwrap())?;
+    let sc = Scenario::load(path.to_str().unwrap())?;
     let mut ex = FastExtractor::with_params(sc.vision);
-    check(&sc, &source, &mut ex)
+    check(&sc, &mut ex)
 }
 
 #[test]

@@ -14,16 +14,10 @@ fn extractor(sc: &Scenario) -> Box<dyn ibvs::vision::FeatureExtractor> {
         .extractor
 }
 
-fn run_scenario(sc: &Scenario, source: &ibvs::sim::scenario::Source) -> RunResult {
+fn run_scenario(sc: &Scenario) -> RunResult {
     let mut ex = extractor(sc);
-    simulate(
-        sc,
-        source,
-        ex.as_mut(),
-        &RunOptions::default(),
-        &mut |_, _, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+    simulate(sc, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
+        .unwrap_or_else(|e| panic!("{}: {e}", sc.name))
 }
 
 /// `f` over `items` on two threads (the machine running the suite has two cores), results in
@@ -54,8 +48,8 @@ fn on_two_threads<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> 
 fn every_builtin_scenario_converges_with_stages_in_order() {
     let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
     let results = on_two_threads(&names, |name| {
-        let (sc, source) = Scenario::load(name).expect("built-in scenario parses");
-        (name.to_string(), run_scenario(&sc, &source))
+        let sc = Scenario::load(name).expect("built-in scenario parses");
+        (name.to_string(), run_scenario(&sc))
     });
     assert_eq!(results.len(), names.len());
     let tmp = tempfile::tempdir().unwrap();
@@ -160,9 +154,9 @@ fn variations_of_the_builtins_converge() {
         }),
     ];
     let failures: Vec<String> = on_two_threads(&variations, |(name, what, edit)| {
-        let (mut sc, source) = Scenario::load(name).expect("built-in scenario parses");
+        let mut sc = Scenario::load(name).expect("built-in scenario parses");
         edit(&mut sc);
-        let r = run_scenario(&sc, &source);
+        let r = run_scenario(&sc);
         let order: Vec<u8> = r.stages.iter().map(|s| s.stage).collect();
         let pe = r.final_pose_error;
         println!(
@@ -241,16 +235,10 @@ fn missing_file_is_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let text = task1_with(|t| t.replace("builtin:motoman_upj", "missing_robot.urdf"));
     let p = write(dir.path(), "robot.toml", &text);
-    let (sc, source) = Scenario::from_file(&p).unwrap();
+    let sc = Scenario::from_file(&p).unwrap();
     let mut ex = extractor(&sc);
-    let e = simulate(
-        &sc,
-        &source,
-        ex.as_mut(),
-        &RunOptions::default(),
-        &mut |_, _, _| {},
-    )
-    .expect_err("a missing URDF is an error");
+    let e = simulate(&sc, ex.as_mut(), &RunOptions::default(), &mut |_, _, _| {})
+        .expect_err("a missing URDF is an error");
     assert!(e.to_string().contains("missing_robot.urdf"), "{e}");
 }
 
@@ -258,11 +246,11 @@ fn missing_file_is_an_error_naming_it() {
 /// outputs of the stopped run are still written.
 #[test]
 fn target_out_of_view_stops_safely_with_the_reason() {
-    let (mut sc, source) = Scenario::load("task1").unwrap();
+    let mut sc = Scenario::load("task1").unwrap();
     // Look at the table 0.25 m beside the target.
     let cam = sc.initial.camera.as_mut().unwrap();
     cam.position[1] += 0.25;
-    let r = run_scenario(&sc, &source);
+    let r = run_scenario(&sc);
     assert!(!r.converged);
     assert_eq!(r.reason.cause, StopCause::ObjectLost, "{}", r.reason.detail);
     assert!(

@@ -78,7 +78,11 @@ fn occlusion_stops_points_and_not_moments() {
             .outcome
     };
     let points = run(Method::Points, true);
-    assert_eq!(points.category, "corner count mismatch", "{points:?}");
+    assert_eq!(
+        points.category,
+        ibvs::study::Category::Stop(ibvs::StopCause::CornerCount),
+        "{points:?}"
+    );
     assert_eq!(points.iterations, 0);
     for occluded in [false, true] {
         let moments = run(Method::Thesis, occluded);

@@ -36,7 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.max_iterations == Some(0) {
         anyhow::bail!("--max-iterations must be at least 1");
     }
-    let (sc, source) = Scenario::load(&args.scenario)?;
+    let sc = Scenario::load(&args.scenario)?;
     let staging = output::prepare(&args.out, args.overwrite)?;
     super::report_removed_stale(staging.removed_stale());
     let opened = backend::open(args.backend, sc.vision)?;
@@ -61,16 +61,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         skip_frames: false,
     };
     let shown_name = super::escaped(&sc.name).into_owned();
-    let result = simulate(
-        &sc,
-        &source,
-        extractor.as_mut(),
-        &opts,
-        &mut |it, stage, err| {
-            bar.set_position(u64::from(it) + 1);
-            bar.set_message(format!("{shown_name} stage {stage} |e| {err:.4}"));
-        },
-    );
+    let result = simulate(&sc, extractor.as_mut(), &opts, &mut |it, stage, err| {
+        bar.set_position(u64::from(it) + 1);
+        bar.set_message(format!("{shown_name} stage {stage} |e| {err:.4}"));
+    });
     bar.finish_and_clear();
     let result = result?;
     let pictures = report::ReportOptions {

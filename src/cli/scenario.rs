@@ -41,9 +41,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Check { scenario } => {
             // Everything `run` does before its first iteration: the robot loaded, the taught and
             // initial poses placed, the taught view seen and taught.
-            let (sc, source) = Scenario::load(&scenario)?;
+            let sc = Scenario::load(&scenario)?;
             let mut front = ibvs::fast::FastExtractor::with_params(sc.vision);
-            ibvs::sim::run::check(&sc, &source, &mut front)?;
+            ibvs::sim::run::check(&sc, &mut front)?;
             outln!("ok")?;
             Ok(())
         }

@@ -10,7 +10,7 @@ pub struct Args {}
 pub fn run(_args: Args) -> anyhow::Result<()> {
     for (name, _) in BUILTIN {
         let desc = match Scenario::builtin(name) {
-            Some(Ok((sc, _))) => sc.description,
+            Some(Ok(sc)) => sc.description,
             Some(Err(e)) => format!("(invalid: {e})"),
             None => String::new(),
         };

@@ -87,7 +87,7 @@ impl AdaptiveGain {
         span * (-self.slope_at_zero * x / span).exp() + self.at_infinity
     }
 
-    fn validate(&self, key: &str) -> Result<(), ControlError> {
+    pub(super) fn validate(&self, key: &str) -> Result<(), ControlError> {
         for (k, v) in [("at_zero", self.at_zero), ("at_infinity", self.at_infinity)] {
             check(
                 &format!("{key}.{k}"),
@@ -251,8 +251,9 @@ pub struct ControlConfig {
     /// The point law's corner fit: how far (px) a contour point may lie from the fitted
     /// polygon (see `features::corners::explains`).
     pub corner_tolerance_px: f64,
-    /// The radius (px) up to which the front end rounds convex corners: its closing radius.
-    pub corner_rounding_px: f64,
+    /// The radius (px) up to which the front end rounds convex corners. Left out, it is the
+    /// front end's closing radius (`[vision] radius`), which is what rounds them.
+    pub corner_rounding_px: Option<f64>,
 }
 
 impl Default for ControlConfig {
@@ -279,12 +280,12 @@ impl Default for ControlConfig {
             stage3_depth: Stage3Depth::Approach,
             stage4_tilt: Stage4Tilt::Regulate,
             corner_tolerance_px: 2.5,
-            corner_rounding_px: 10.0,
+            corner_rounding_px: None,
         }
     }
 }
 
-fn check(key: &str, value: f64, ok: bool, reason: &str) -> Result<(), ControlError> {
+pub(super) fn check(key: &str, value: f64, ok: bool, reason: &str) -> Result<(), ControlError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
@@ -308,100 +309,25 @@ impl ControlConfig {
         Ok(cfg)
     }
 
-    /// Checks every value's range; the error names the key (`gains.stage2`, `c1`, ...).
+    /// Checks every value's range, of every law's keys (a study runs one table with each
+    /// law); the error names the key (`gains.stage2`, `c1`, ...).
     pub fn validate(&self) -> Result<(), ControlError> {
-        let g = &self.gains;
-        for (key, v) in [
-            ("gains.stage2", g.stage2),
-            ("gains.stage3", g.stage3),
-            ("gains.stage4", g.stage4),
-            ("gains.tahri", g.tahri),
-            ("gains.points", g.points),
-        ] {
-            check(
-                key,
-                v,
-                v > 0.0 && v <= 100.0,
-                "a gain must be in (0, 100] (1/s)",
-            )?;
-        }
-        let t = &self.thresholds;
-        for (key, v) in [
-            ("thresholds.stage2_px", t.stage2_px),
-            ("thresholds.stage3_centroid_px", t.stage3_centroid_px),
-            ("thresholds.stage3_s", t.stage3_s),
-            ("thresholds.stage4_centroid_px", t.stage4_centroid_px),
-            ("thresholds.stage4_area_rel", t.stage4_area_rel),
-            ("thresholds.stage4_alpha_deg", t.stage4_alpha_deg),
-            ("thresholds.stage4_s", t.stage4_s),
-            ("thresholds.tahri", t.tahri),
-            ("thresholds.tahri_angle", t.tahri_angle),
-            ("thresholds.points_px", t.points_px),
-        ] {
-            check(key, v, v > 0.0, "a threshold must be > 0")?;
-        }
-        check(
-            "c1",
-            self.c1,
-            self.c1 > 0.0 && self.c1 <= 100.0,
-            "must be in (0, 100] px",
-        )?;
-        check(
-            "c2",
-            self.c2,
-            self.c2 > 0.0 && self.c2 <= 100.0,
-            "must be in (0, 100] px",
-        )?;
-        // G, G+(c1,c1), G+(c2,-c2) are collinear only if c1 = -c2; both are positive, but a
-        // repeated point would make the stage-2 Jacobian rank-deficient in vz.
-        check(
-            "damping",
-            self.damping,
-            (0.0..=1.0).contains(&self.damping),
-            "must be in [0, 1]",
-        )?;
-        check(
-            "max_linear_speed",
-            self.max_linear_speed,
-            self.max_linear_speed > 0.0,
-            "must be > 0 (m/s)",
-        )?;
-        check(
-            "max_angular_speed",
-            self.max_angular_speed,
-            self.max_angular_speed > 0.0,
-            "must be > 0 (rad/s)",
-        )?;
-        if self.min_area_px == 0 {
+        self.thesis().validate()?;
+        self.tahri().validate()?;
+        self.points().validate()?;
+        if self.min_area_px < MIN_OBJECT_PIXELS_FLOOR {
             return Err(ControlError::Config {
                 key: "min_area_px".to_string(),
-                value: "0".to_string(),
-                reason: "must be >= 1 pixel".to_string(),
+                value: self.min_area_px.to_string(),
+                reason: format!("must be >= {MIN_OBJECT_PIXELS_FLOOR} pixels"),
             });
-        }
-        check(
-            "corner_tolerance_px",
-            self.corner_tolerance_px,
-            self.corner_tolerance_px > 0.0 && self.corner_tolerance_px <= 50.0,
-            "must be in (0, 50] px",
-        )?;
-        check(
-            "corner_rounding_px",
-            self.corner_rounding_px,
-            (0.0..=100.0).contains(&self.corner_rounding_px),
-            "must be in [0, 100] px",
-        )?;
-        for (key, g) in [
-            ("tahri_adaptive", self.tahri_adaptive),
-            ("points_adaptive", self.points_adaptive),
-        ] {
-            if let Some(g) = g {
-                g.validate(key)?;
-            }
         }
         Ok(())
     }
 }
+
+/// The smallest `min_area_px` accepted: fewer pixels give no orientation.
+pub const MIN_OBJECT_PIXELS_FLOOR: u64 = 3;
 
 #[cfg(test)]
 mod tests {

@@ -72,13 +72,13 @@ pub enum ControlError {
         /// Why.
         reason: String,
     },
-    /// The law needs the true image points of the target's corners (`points-ideal`), but the
-    /// observation has none.
+    /// The method needs what only a simulator knows (`points-ideal`: the true corners), so a
+    /// servo for a real camera cannot be built with it.
     #[error(
-        "the {method} law needs the true image points of the corners, but the observation has none"
+        "the {method} method needs a simulator's ground truth; a real camera's servo cannot run it"
     )]
-    PointsRequired {
-        /// The law's name.
+    NeedsSimulator {
+        /// The method's name.
         method: String,
     },
     /// The law needs the object mask but the observation has none.

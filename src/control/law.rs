@@ -46,9 +46,6 @@ pub struct Observation<'a> {
     pub moments: &'a RawMoments,
     /// The object mask (needed by the point law's corner detector only).
     pub mask: Option<&'a GrayImage>,
-    /// The true image points (px) of the target's corners, in the target's outline order, when
-    /// the source knows them (a simulator); only `points-ideal` uses them.
-    pub points: Option<&'a [(f64, f64)]>,
     /// The controller's camera model.
     pub camera: CameraModel,
     /// Depth estimate (m), e.g. thesis eq. 3.54.
@@ -85,22 +82,21 @@ pub struct Step {
     pub converged: bool,
     /// This step switched stage (the twist is already the new stage's).
     pub switched: bool,
+    /// The image points (px) a point law used, in its taught order; `None` for moment laws.
+    pub corners: Option<Vec<(f64, f64)>>,
 }
 
 /// A visual servo law: taught once at the desired pose, then stepped once per frame.
 pub trait ServoLaw: Send {
     /// The method's name (`thesis`, `tahri`, `points`, `points-ideal`).
     fn name(&self) -> &str;
-    /// Records the desired features from the view at the taught pose (stage 1).
-    fn teach(&mut self, obs: &Observation) -> Result<(), ControlError>;
+    /// Records the desired features from the view at the taught pose (stage 1). Returns the
+    /// image points (px) a point law recorded; `None` for moment laws.
+    fn teach(&mut self, obs: &Observation) -> Result<Option<Vec<(f64, f64)>>, ControlError>;
     /// One control step on the current view.
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError>;
     /// Whether the law needs the object mask in its observations (not only the moments).
     fn needs_mask(&self) -> bool {
-        false
-    }
-    /// Whether the law needs the true image points of the corners ([`Observation::points`]).
-    fn needs_points(&self) -> bool {
         false
     }
 }

@@ -10,24 +10,30 @@ mod error;
 mod law;
 mod points;
 mod sequencer;
+mod settings;
 mod tahri;
 
 pub use config::{
-    AdaptiveGain, ControlConfig, Gains, JacobianAt, Method, Stage3Depth, Stage4Tilt, Thresholds,
+    AdaptiveGain, ControlConfig, Gains, JacobianAt, MIN_OBJECT_PIXELS_FLOOR, Method, Stage3Depth,
+    Stage4Tilt, Thresholds,
 };
 pub use error::ControlError;
 pub use law::{CameraModel, Observation, ServoLaw, Step};
 pub use points::PointsLaw;
 pub use sequencer::Sequencer;
+pub use settings::{LawSettings, Motion, PointsSettings, TahriSettings, ThesisSettings};
 pub use tahri::TahriLaw;
 
-/// The law the configuration selects, not yet taught. Validate the configuration first
-/// ([`ControlConfig::validate`]; [`ControlConfig::from_toml_str`] does it).
-pub fn make_law(cfg: &ControlConfig) -> Box<dyn ServoLaw> {
-    match cfg.method {
-        Method::Thesis => Box::new(Sequencer::new(*cfg)),
-        Method::Points => Box::new(PointsLaw::new(*cfg)),
-        Method::PointsIdeal => Box::new(PointsLaw::ideal(*cfg)),
-        Method::Tahri => Box::new(TahriLaw::new(*cfg)),
-    }
+/// The law `settings` describe, not yet taught. `closing_radius` is the front end's (px): the
+/// point law's corner fit follows it. Validates the settings first.
+pub fn make_law(
+    settings: &LawSettings,
+    closing_radius: u32,
+) -> Result<Box<dyn ServoLaw>, ControlError> {
+    settings.validate()?;
+    Ok(match settings {
+        LawSettings::Thesis(s) => Box::new(Sequencer::new(*s)),
+        LawSettings::Tahri(s) => Box::new(TahriLaw::new(*s)),
+        LawSettings::Points(s) => Box::new(PointsLaw::new(*s, closing_radius)),
+    })
 }

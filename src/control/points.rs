@@ -10,7 +10,8 @@
 //! N-gon with the taught `N`. A contour no N-gon explains stops the law with
 //! [`ControlError::CornerCountMismatch`] (a corner hidden by an occluder, Table 5-4), or with
 //! [`ControlError::CornerOutsideImage`] when the object touches the image border.
-//! `points-ideal` takes the true projected corners from the observation instead.
+//! `points-ideal` is the same law on the true projected corners, which only a simulator knows:
+//! the simulator builds it and hands it the corners ([`PointsLaw::teach_on`], [`PointsLaw::step_on`]).
 //!
 //! Correspondence: the found corners keep the contour's cyclic order; of the `N` cyclic shifts
 //! the one whose similarity-aligned error (rotation, scale and translation removed) is smallest
@@ -18,7 +19,7 @@
 //! the one with the smallest rotation. It does not depend on the roll.
 
 use super::law::{saturate, servo, twist_of};
-use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
+use super::{ControlError, JacobianAt, Observation, PointsSettings, ServoLaw, Step};
 use crate::features::corners::{CornerError, FitParams, Pt, fit_polygon, polygon_corners};
 use crate::features::points::interaction as point_interaction;
 use nalgebra::{DMatrix, DVector, Vector6};
@@ -26,88 +27,90 @@ use nalgebra::{DMatrix, DVector, Vector6};
 /// Point-based servoing on the target's corners.
 #[derive(Debug, Clone)]
 pub struct PointsLaw {
-    cfg: ControlConfig,
-    ideal: bool,
+    cfg: PointsSettings,
+    rounding_px: f64,
+    name: &'static str,
     taught: Option<(Vec<Pt>, f64)>,
 }
 
 impl PointsLaw {
-    /// A law on the corners found in the mask, still to be taught.
-    pub fn new(cfg: ControlConfig) -> Self {
+    /// A law on the corners found in the mask, still to be taught. `closing_radius` is the
+    /// front end's closing radius (px): it rounds the object's convex corners, so the corner
+    /// fit allows that rounding unless [`PointsSettings::corner_rounding_px`] says otherwise.
+    pub fn new(cfg: PointsSettings, closing_radius: u32) -> Self {
         Self {
+            rounding_px: cfg
+                .corner_rounding_px
+                .unwrap_or_else(|| f64::from(closing_radius)),
             cfg,
-            ideal: false,
+            name: "points",
             taught: None,
         }
     }
 
-    /// A law on the true image points of the corners ([`Observation::points`]), still to be
-    /// taught.
-    pub fn ideal(cfg: ControlConfig) -> Self {
-        Self {
-            cfg,
-            ideal: true,
-            taught: None,
-        }
+    /// The same law under another name (`points-ideal`, which a simulator feeds with the true
+    /// corners through [`PointsLaw::teach_on`] and [`PointsLaw::step_on`]).
+    pub fn named(mut self, name: &'static str) -> Self {
+        self.name = name;
+        self
     }
 
     fn params(&self) -> FitParams {
         FitParams {
             tolerance_px: self.cfg.corner_tolerance_px,
-            rounding_px: self.cfg.corner_rounding_px,
+            rounding_px: self.rounding_px,
             ..FitParams::default()
         }
     }
 
-    /// The corners of the view (px from the principal point): with `taught = None` the
-    /// teaching rule, else the taught count's N-gon.
-    fn corners(&self, obs: &Observation, taught: Option<usize>) -> Result<Vec<Pt>, ControlError> {
+    /// The corners of the view (px from the principal point): the given image points, or those
+    /// found in the mask (with `taught = None` the teaching rule, else the taught count's N-gon).
+    fn corners(
+        &self,
+        obs: &Observation,
+        given: Option<&[Pt]>,
+        taught: Option<usize>,
+    ) -> Result<Vec<Pt>, ControlError> {
         obs.check()?;
         let area = obs.moments.area();
-        if area < self.cfg.min_area_px {
-            return Err(ControlError::ObjectLost {
-                area,
-                min_area: self.cfg.min_area_px,
-            });
+        if area == 0 {
+            return Err(ControlError::ObjectLost { area, min_area: 1 });
         }
         let c = obs.camera;
-        let found = if self.ideal {
-            obs.points
-                .ok_or_else(|| ControlError::PointsRequired {
+        let found = match given {
+            Some(points) => points.to_vec(),
+            None => {
+                let mask = obs.mask.ok_or_else(|| ControlError::MaskRequired {
                     method: self.name().to_string(),
+                })?;
+                let fit = match taught {
+                    None => polygon_corners(mask, &self.params()),
+                    Some(n) => fit_polygon(mask, n, &self.params()),
+                };
+                fit.map_err(|e| match e {
+                    CornerError::NoObject => ControlError::ObjectLost {
+                        area: 0,
+                        min_area: 1,
+                    },
+                    CornerError::NotPolygonal { reason } => ControlError::NotApplicable {
+                        method: self.name().to_string(),
+                        reason: format!("the taught object is not a polygon ({reason})"),
+                    },
+                    CornerError::Unexplained {
+                        at_border: true, ..
+                    } => ControlError::CornerOutsideImage {
+                        taught: taught.unwrap_or(0),
+                    },
+                    CornerError::Unexplained {
+                        explained_by,
+                        corners,
+                        ..
+                    } => ControlError::CornerCountMismatch {
+                        found: explained_by.unwrap_or(0),
+                        taught: corners,
+                    },
                 })?
-                .to_vec()
-        } else {
-            let mask = obs.mask.ok_or_else(|| ControlError::MaskRequired {
-                method: self.name().to_string(),
-            })?;
-            let fit = match taught {
-                None => polygon_corners(mask, &self.params()),
-                Some(n) => fit_polygon(mask, n, &self.params()),
-            };
-            fit.map_err(|e| match e {
-                CornerError::NoObject => ControlError::ObjectLost {
-                    area: 0,
-                    min_area: self.cfg.min_area_px,
-                },
-                CornerError::NotPolygonal { reason } => ControlError::NotApplicable {
-                    method: self.name().to_string(),
-                    reason: format!("the taught object is not a polygon ({reason})"),
-                },
-                CornerError::Unexplained {
-                    at_border: true, ..
-                } => ControlError::CornerOutsideImage {
-                    taught: taught.unwrap_or(0),
-                },
-                CornerError::Unexplained {
-                    explained_by,
-                    corners,
-                    ..
-                } => ControlError::CornerCountMismatch {
-                    found: explained_by.unwrap_or(0),
-                    taught: corners,
-                },
-            })?
+            }
         };
         if let Some(n) = taught
             && found.len() != n
@@ -121,6 +124,81 @@ impl PointsLaw {
             .into_iter()
             .map(|(u, v)| (u - c.u0, v - c.v0))
             .collect())
+    }
+
+    /// Teaching on the given image points of the corners (px), instead of those in the mask.
+    /// Returns the corners recorded (px).
+    pub fn teach_on(
+        &mut self,
+        obs: &Observation,
+        points: Option<&[Pt]>,
+    ) -> Result<Option<Vec<Pt>>, ControlError> {
+        let c = self.corners(obs, points, None)?;
+        if c.len() < 3 {
+            return Err(ControlError::NotApplicable {
+                method: self.name().to_string(),
+                reason: format!("{} corners at the taught view, at least 3 needed", c.len()),
+            });
+        }
+        let cam = obs.camera;
+        let shown = c.iter().map(|p| (p.0 + cam.u0, p.1 + cam.v0)).collect();
+        self.taught = Some((c, obs.depth));
+        Ok(Some(shown))
+    }
+
+    /// One step on the given image points of the corners (px), instead of those in the mask.
+    pub fn step_on(
+        &mut self,
+        obs: &Observation,
+        points: Option<&[Pt]>,
+    ) -> Result<Step, ControlError> {
+        let (taught, z_d) = self.taught.clone().ok_or(ControlError::NotTaught)?;
+        let found = self.corners(obs, points, Some(taught.len()))?;
+        let cur = correspond(&taught, &found);
+        let cam = obs.camera;
+        let corners = Some(cur.iter().map(|p| (p.0 + cam.u0, p.1 + cam.v0)).collect());
+        let features: Vec<f64> = cur.iter().flat_map(|p| [p.0, p.1]).collect();
+        let desired: Vec<f64> = taught.iter().flat_map(|p| [p.0, p.1]).collect();
+        let errors: Vec<f64> = features.iter().zip(&desired).map(|(a, b)| a - b).collect();
+        super::law::ensure_finite("corner features", &features)?;
+        let e = DVector::from_column_slice(&errors);
+        let norm = e.norm();
+        let common = |twist: Vector6<f64>, converged: bool| Step {
+            twist,
+            stage: 1,
+            features: features.clone(),
+            desired: desired.clone(),
+            errors: errors.clone(),
+            error_norm: norm,
+            converged,
+            switched: false,
+            corners: corners.clone(),
+        };
+        let largest = e.amax();
+        if largest <= self.cfg.threshold_px {
+            return Ok(common(Vector6::zeros(), true));
+        }
+        let focal = obs.camera.focal;
+        let current = match self.cfg.jacobian {
+            JacobianAt::Desired => DMatrix::zeros(0, 0),
+            _ => stacked(&cur, focal, obs.depth)?,
+        };
+        let at_goal = match self.cfg.jacobian {
+            JacobianAt::Current => DMatrix::zeros(0, 0),
+            _ => stacked(&taught, focal, z_d)?,
+        };
+        let j = choose_matrix(self.cfg.jacobian, &current, &at_goal);
+        let gain = self
+            .cfg
+            .adaptive
+            .map_or(self.cfg.gain, |g| g.value(largest));
+        let u = servo(self.name(), &j, &e, gain, self.cfg.motion.damping)?;
+        let twist = saturate(
+            twist_of(&u),
+            self.cfg.motion.max_linear_speed,
+            self.cfg.motion.max_angular_speed,
+        );
+        Ok(common(twist, false))
     }
 }
 
@@ -198,74 +276,19 @@ pub fn choose_matrix(
 
 impl ServoLaw for PointsLaw {
     fn name(&self) -> &str {
-        if self.ideal { "points-ideal" } else { "points" }
+        self.name
     }
 
     fn needs_mask(&self) -> bool {
-        !self.ideal
+        true
     }
 
-    fn needs_points(&self) -> bool {
-        self.ideal
-    }
-
-    fn teach(&mut self, obs: &Observation) -> Result<(), ControlError> {
-        let c = self.corners(obs, None)?;
-        if c.len() < 3 {
-            return Err(ControlError::NotApplicable {
-                method: self.name().to_string(),
-                reason: format!("{} corners at the taught view, at least 3 needed", c.len()),
-            });
-        }
-        self.taught = Some((c, obs.depth));
-        Ok(())
+    fn teach(&mut self, obs: &Observation) -> Result<Option<Vec<Pt>>, ControlError> {
+        self.teach_on(obs, None)
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
-        let (taught, z_d) = self.taught.clone().ok_or(ControlError::NotTaught)?;
-        let found = self.corners(obs, Some(taught.len()))?;
-        let cur = correspond(&taught, &found);
-        let features: Vec<f64> = cur.iter().flat_map(|p| [p.0, p.1]).collect();
-        let desired: Vec<f64> = taught.iter().flat_map(|p| [p.0, p.1]).collect();
-        let errors: Vec<f64> = features.iter().zip(&desired).map(|(a, b)| a - b).collect();
-        super::law::ensure_finite("corner features", &features)?;
-        let e = DVector::from_column_slice(&errors);
-        let norm = e.norm();
-        let common = |twist: Vector6<f64>, converged: bool| Step {
-            twist,
-            stage: 1,
-            features: features.clone(),
-            desired: desired.clone(),
-            errors: errors.clone(),
-            error_norm: norm,
-            converged,
-            switched: false,
-        };
-        let largest = e.amax();
-        if largest <= self.cfg.thresholds.points_px {
-            return Ok(common(Vector6::zeros(), true));
-        }
-        let focal = obs.camera.focal;
-        let current = match self.cfg.points_jacobian {
-            JacobianAt::Desired => DMatrix::zeros(0, 0),
-            _ => stacked(&cur, focal, obs.depth)?,
-        };
-        let at_goal = match self.cfg.points_jacobian {
-            JacobianAt::Current => DMatrix::zeros(0, 0),
-            _ => stacked(&taught, focal, z_d)?,
-        };
-        let j = choose_matrix(self.cfg.points_jacobian, &current, &at_goal);
-        let gain = self
-            .cfg
-            .points_adaptive
-            .map_or(self.cfg.gains.points, |g| g.value(largest));
-        let u = servo(self.name(), &j, &e, gain, self.cfg.damping)?;
-        let twist = saturate(
-            twist_of(&u),
-            self.cfg.max_linear_speed,
-            self.cfg.max_angular_speed,
-        );
-        Ok(common(twist, false))
+        self.step_on(obs, None)
     }
 }
 

@@ -5,20 +5,20 @@
 //! 2. Centring with translation only: the points `G, G+(c1,c1), G+(c2,-c2)` are driven onto
 //!    `C = (0,0), (c1,c1), (c2,-c2)` by `u2 = -k2 [J_t 0]^+ e2` (eq. 4.7).
 //! 3. `(xg, yg, sx, sy)` with the constant Jacobian of the desired pose (eq. 4.9), or, by
-//!    default, the current view's (see [`ControlConfig::stage3_jacobian`]: from a far, tilted,
+//!    default, the current view's (see [`ThesisSettings::stage3_jacobian`]: from a far, tilted,
 //!    turned start the desired-pose matrix rotates the object out of view). By default the area
 //!    is regulated too, so the camera turns at the taught distance
-//!    ([`ControlConfig::stage3_depth`]).
+//!    ([`ThesisSettings::stage3_depth`]).
 //! 4. `(xg, yg, a, alpha)` with the on-line Jacobian (eq. 4.11); by default `sx, sy` stay
-//!    regulated too ([`ControlConfig::stage4_tilt`]).
+//!    regulated too ([`ThesisSettings::stage4_tilt`]).
 //!
-//! A stage hands over when its rule holds (eq. 4.8, 4.10, 4.12, see [`Thresholds`]); the
+//! A stage hands over when its rule holds (eq. 4.8, 4.10, 4.12, see [`ThesisSettings`]); the
 //! switch and the new stage's first twist happen in the same step.
 
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
 use super::{
-    CameraModel, ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Stage3Depth,
-    Stage4Tilt, Step, Thresholds,
+    CameraModel, ControlError, JacobianAt, Observation, ServoLaw, Stage3Depth, Stage4Tilt, Step,
+    ThesisSettings,
 };
 use crate::features::{Plane, ThesisFeatures, points};
 use crate::vision::CentralMoments;
@@ -37,7 +37,7 @@ struct Taught {
 /// The four-stage sequencer. [`ServoLaw::step`] reports stages 2, 3, 4.
 #[derive(Debug, Clone)]
 pub struct Sequencer {
-    cfg: ControlConfig,
+    cfg: ThesisSettings,
     taught: Option<Taught>,
     stage: u8,
 }
@@ -51,7 +51,7 @@ const ALL_ROWS: [usize; 6] = [0, 1, 2, 3, 4, 5];
 
 impl Sequencer {
     /// A sequencer that still has to be taught.
-    pub fn new(cfg: ControlConfig) -> Self {
+    pub fn new(cfg: ThesisSettings) -> Self {
         Self {
             cfg,
             taught: None,
@@ -59,7 +59,7 @@ impl Sequencer {
         }
     }
 
-    /// The feature rows stage 3 regulates ([`ControlConfig::stage3_depth`]).
+    /// The feature rows stage 3 regulates ([`ThesisSettings::stage3_depth`]).
     fn stage3_rows(&self) -> &'static [usize] {
         match self.cfg.stage3_depth {
             Stage3Depth::Hold => &STAGE3_ROWS,
@@ -123,8 +123,9 @@ impl Sequencer {
         let desired = taught.desired;
         let mut errors: Vec<f64> = current.iter().zip(&desired).map(|(c, d)| c - d).collect();
         errors[3] = wrap_angle(errors[3], PI);
-        let t = self.cfg.thresholds;
-        let k = self.cfg.gains;
+        let t = self.cfg;
+        let [k2, k3, k4] = self.cfg.gains;
+        let damping = self.cfg.motion.damping;
         let mut switched = false;
         loop {
             let (u, norm) = match self.stage {
@@ -150,7 +151,7 @@ impl Sequencer {
                             j[(2 * p + 1, c)] = r[(1, c)];
                         }
                     }
-                    (servo("stage 2", &j, &e2, k.stage2, self.cfg.damping)?, norm)
+                    (servo("stage 2", &j, &e2, k2, damping)?, norm)
                 }
                 3 => {
                     let e3 = DVector::from_iterator(4, STAGE3_ROWS.iter().map(|&r| errors[r]));
@@ -171,10 +172,7 @@ impl Sequencer {
                             (cur + select_rows(&taught.jacobian, rows)) * 0.5
                         }
                     };
-                    (
-                        servo("stage 3", &j, &e, k.stage3, self.cfg.damping)?,
-                        e3.norm(),
-                    )
+                    (servo("stage 3", &j, &e, k3, damping)?, e3.norm())
                 }
                 _ => {
                     let regulate = self.cfg.stage4_tilt == Stage4Tilt::Regulate;
@@ -193,6 +191,7 @@ impl Sequencer {
                             error_norm: e4.norm(),
                             converged: true,
                             switched,
+                            corners: None,
                         });
                     }
                     if alpha_undefined {
@@ -204,16 +203,13 @@ impl Sequencer {
                         j.column_mut(3).fill(0.0);
                         j.column_mut(4).fill(0.0);
                     }
-                    (
-                        servo("stage 4", &j, &e4, k.stage4, self.cfg.damping)?,
-                        e4.norm(),
-                    )
+                    (servo("stage 4", &j, &e4, k4, damping)?, e4.norm())
                 }
             };
             let twist = saturate(
                 twist_of(&u),
-                self.cfg.max_linear_speed,
-                self.cfg.max_angular_speed,
+                self.cfg.motion.max_linear_speed,
+                self.cfg.motion.max_angular_speed,
             );
             ensure_finite("twist", twist.as_slice())?;
             return Ok(Step {
@@ -225,6 +221,7 @@ impl Sequencer {
                 error_norm: norm,
                 converged: false,
                 switched,
+                corners: None,
             });
         }
     }
@@ -260,7 +257,7 @@ fn select_rows(j: &Matrix6<f64>, rows: &[usize]) -> DMatrix<f64> {
 }
 
 /// Eq. 4.10 per feature unit: centroid within `stage3_centroid_px`, `sx, sy` within `stage3_s`.
-fn stage3_done(e: &DVector<f64>, t: &Thresholds) -> bool {
+fn stage3_done(e: &DVector<f64>, t: &ThesisSettings) -> bool {
     e[0].abs() <= t.stage3_centroid_px
         && e[1].abs() <= t.stage3_centroid_px
         && e[2].abs() <= t.stage3_s
@@ -268,7 +265,7 @@ fn stage3_done(e: &DVector<f64>, t: &Thresholds) -> bool {
 }
 
 /// Eq. 4.12 per feature unit: centroid, relative area and alpha each within tolerance.
-fn stage4_done(e: &DVector<f64>, area_d: f64, t: &Thresholds) -> bool {
+fn stage4_done(e: &DVector<f64>, area_d: f64, t: &ThesisSettings) -> bool {
     e[0].abs() <= t.stage4_centroid_px
         && e[1].abs() <= t.stage4_centroid_px
         && e[2].abs() <= t.stage4_area_rel * area_d
@@ -280,17 +277,18 @@ impl ServoLaw for Sequencer {
         "thesis"
     }
 
-    fn teach(&mut self, obs: &Observation) -> Result<(), ControlError> {
+    fn teach(&mut self, obs: &Observation) -> Result<Option<Vec<(f64, f64)>>, ControlError> {
         obs.check()?;
-        let mu = central_of(obs, self.cfg.min_area_px)?;
+        let mu = central_of(obs)?;
         // The exact integer test: a taught view whose alpha is undefined cannot be a goal.
         ThesisFeatures::exact_degeneracy(obs.moments)?;
-        self.teach_central(&mu, obs.camera, obs.depth)
+        self.teach_central(&mu, obs.camera, obs.depth)?;
+        Ok(None)
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
         obs.check()?;
-        let mu = central_of(obs, self.cfg.min_area_px)?;
+        let mu = central_of(obs)?;
         let alpha_undefined = matches!(
             ThesisFeatures::exact_degeneracy(obs.moments),
             Err(crate::features::FeatureError::AlphaUndefined)
@@ -299,9 +297,11 @@ impl ServoLaw for Sequencer {
     }
 }
 
-/// Central moments of an observation, or `ObjectLost` below `min_area` pixels.
-pub(crate) fn central_of(obs: &Observation, min_area: u64) -> Result<CentralMoments, ControlError> {
+/// Central moments of an observation, or `ObjectLost` for an empty one. (The servo refuses a
+/// view under its minimum object size before a law sees it.)
+pub(crate) fn central_of(obs: &Observation) -> Result<CentralMoments, ControlError> {
     let area = obs.moments.area();
+    let min_area = 1;
     if area < min_area {
         return Err(ControlError::ObjectLost { area, min_area });
     }

@@ -10,7 +10,7 @@
 use super::law::{ensure_finite, saturate, servo, twist_of, wrap_angle};
 use super::points::choose_matrix;
 use super::sequencer::central_of;
-use super::{ControlConfig, ControlError, JacobianAt, Observation, ServoLaw, Step};
+use super::{ControlError, JacobianAt, Observation, ServoLaw, Step, TahriSettings};
 use crate::features::{NormalizedMoments, Plane, TahriFeatures, TahriPair, TahriReference};
 use nalgebra::{DMatrix, DVector, Vector6};
 use std::f64::consts::PI;
@@ -18,19 +18,19 @@ use std::f64::consts::PI;
 /// The Tahri-Chaumette law. [`Step::stage`] is always 1.
 #[derive(Debug, Clone)]
 pub struct TahriLaw {
-    cfg: ControlConfig,
+    cfg: TahriSettings,
     taught: Option<(TahriReference, [f64; 6], DMatrix<f64>)>,
 }
 
 impl TahriLaw {
     /// A law that still has to be taught.
-    pub fn new(cfg: ControlConfig) -> Self {
+    pub fn new(cfg: TahriSettings) -> Self {
         Self { cfg, taught: None }
     }
 
     fn moments(&self, obs: &Observation) -> Result<NormalizedMoments, ControlError> {
         obs.check()?;
-        let mu = central_of(obs, self.cfg.min_area_px)?;
+        let mu = central_of(obs)?;
         let c = obs.camera;
         Ok(NormalizedMoments::from_pixels(&mu, c.u0, c.v0, c.focal)?)
     }
@@ -41,7 +41,7 @@ impl ServoLaw for TahriLaw {
         "tahri"
     }
 
-    fn teach(&mut self, obs: &Observation) -> Result<(), ControlError> {
+    fn teach(&mut self, obs: &Observation) -> Result<Option<Vec<(f64, f64)>>, ControlError> {
         let nm = self.moments(obs)?;
         let reference = TahriReference::of_desired(&nm, obs.depth)?;
         let s = TahriFeatures::from_moments(&nm, &reference)?.to_array();
@@ -51,7 +51,7 @@ impl ServoLaw for TahriLaw {
         let l = DMatrix::from_fn(6, 6, |r, c| l[(r, c)]);
         servo("tahri (desired pose)", &l, &DVector::zeros(6), 1.0, 0.0)?;
         self.taught = Some((reference, s, l));
-        Ok(())
+        Ok(None)
     }
 
     fn step(&mut self, obs: &Observation) -> Result<Step, ControlError> {
@@ -76,34 +76,33 @@ impl ServoLaw for TahriLaw {
             desired: desired.to_vec(),
             errors: errors.clone(),
             error_norm: e.norm(),
-            converged: errors[..3]
-                .iter()
-                .all(|x| x.abs() <= self.cfg.thresholds.tahri)
+            converged: errors[..3].iter().all(|x| x.abs() <= self.cfg.threshold_m)
                 && errors[3..]
                     .iter()
-                    .all(|x| x.abs() <= self.cfg.thresholds.tahri_angle),
+                    .all(|x| x.abs() <= self.cfg.threshold_angle),
             switched: false,
+            corners: None,
         };
         if step.converged {
             return Ok(step);
         }
-        let current = if self.cfg.tahri_jacobian == JacobianAt::Desired {
+        let current = if self.cfg.jacobian == JacobianAt::Desired {
             at_goal.clone()
         } else {
             let l =
                 TahriFeatures::interaction(&nm, &reference, &Plane::fronto_parallel(obs.depth)?)?;
             DMatrix::from_fn(6, 6, |r, c| l[(r, c)])
         };
-        let j = choose_matrix(self.cfg.tahri_jacobian, &current, &at_goal);
+        let j = choose_matrix(self.cfg.jacobian, &current, &at_goal);
         let gain = self
             .cfg
-            .tahri_adaptive
-            .map_or(self.cfg.gains.tahri, |g| g.value(e.amax()));
-        let u = servo("tahri", &j, &e, gain, self.cfg.damping)?;
+            .adaptive
+            .map_or(self.cfg.gain, |g| g.value(e.amax()));
+        let u = servo("tahri", &j, &e, gain, self.cfg.motion.damping)?;
         step.twist = saturate(
             twist_of(&u),
-            self.cfg.max_linear_speed,
-            self.cfg.max_angular_speed,
+            self.cfg.motion.max_linear_speed,
+            self.cfg.motion.max_angular_speed,
         );
         Ok(step)
     }

@@ -75,7 +75,7 @@ pub struct RateOutput {
 }
 
 impl RateOptions {
-    fn check(&self) -> Result<(), RobotError> {
+    pub(crate) fn check(&self) -> Result<(), RobotError> {
         for (name, value) in [
             ("singular_region", self.singular_region),
             ("max_damping", self.max_damping),

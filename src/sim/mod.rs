@@ -9,12 +9,16 @@ mod error;
 #[cfg(feature = "plots")]
 pub mod output;
 pub mod pictures;
+mod pose;
 pub mod render;
 pub mod run;
 pub mod scenario;
+mod setup;
 pub mod target;
 
 pub use error::SimError;
+pub use pose::{PoseError, equivalent_taught_poses, pose_error, pose_error_nearest};
 pub use render::{Frame, Scene, render};
 pub use run::{RunOptions, RunResult, StopReason, simulate};
 pub use scenario::{BUILTIN, MAX_SCENARIO_BYTES, Scenario};
+pub use setup::Placement;

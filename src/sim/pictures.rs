@@ -1,10 +1,8 @@
 //! What a run keeps for its pictures beyond the log: every few frames for the animation, the
-//! taught object's outline in the image, and the corners the point law sees. Filled by the loop
-//! only when it keeps frames ([`super::RunOptions::skip_frames`] unset); read by the `report`
-//! module (feature `plots`).
+//! taught object's outline in the image, and the corners the point law used (from the servo's
+//! ticks: nothing is recomputed). Filled by the loop only when it keeps frames
+//! ([`super::RunOptions::skip_frames`] unset); read by the `report` module (feature `plots`).
 
-use crate::features::corners::detect_corners;
-use crate::vision::FeatureExtractor;
 use image::GrayImage;
 
 /// At most this many frames are kept for the animation: past it, every other kept frame is
@@ -20,69 +18,40 @@ pub struct Pictures {
     pub every: u32,
     /// The target's outline projected into the taught view (px, true camera).
     pub taught_outline: Vec<[f64; 2]>,
-    /// Corners found in the taught mask (point law only; px).
+    /// Corners the point law recorded at teaching (point laws only; px).
     pub taught_corners: Vec<[f64; 2]>,
-    /// Corners found in each frame's mask, `(iteration, corners)` (point law only; px).
+    /// Corners the point law used in each frame, `(iteration, corners)` (point laws only; px).
     pub corners: Vec<(u32, Vec<[f64; 2]>)>,
     /// The iteration of the last frame rendered (the `final` frame).
     pub last_iteration: Option<u32>,
-    /// The point law's corner tolerance (px), `None` for the moment laws.
-    pub corner_tolerance: Option<f64>,
 }
 
-fn corners_of(mask: &GrayImage, tol: f64) -> Vec<[f64; 2]> {
-    detect_corners(mask, tol)
-        .into_iter()
-        .map(|(x, y)| [x, y])
-        .collect()
+fn points(c: &[(f64, f64)]) -> Vec<[f64; 2]> {
+    c.iter().map(|&(x, y)| [x, y]).collect()
 }
 
 impl Pictures {
-    /// Empty pictures keeping every second frame; `corner_tolerance` for the point law.
-    pub fn new(corner_tolerance: Option<f64>) -> Self {
+    /// Empty pictures keeping every second frame.
+    pub fn new() -> Self {
         Self {
             every: 2,
-            corner_tolerance,
             ..Self::default()
         }
     }
 
-    /// The corners the point law finds in `image`: the front end's mask (the same one the
-    /// law gets: the front end is deterministic), then the law's corner detector.
-    fn corners(
-        &self,
-        extractor: &mut dyn FeatureExtractor,
-        image: &GrayImage,
-    ) -> Option<Vec<[f64; 2]>> {
-        let tol = self.corner_tolerance?;
-        let stages = extractor.stages(image).ok()?;
-        Some(corners_of(&stages.mask, tol))
-    }
-
-    /// Records the taught view: the projected outline and, for the point law, the corners of
-    /// the taught frame.
-    pub fn teach(
-        &mut self,
-        outline: Vec<[f64; 2]>,
-        extractor: &mut dyn FeatureExtractor,
-        image: &GrayImage,
-    ) {
+    /// Records the taught view: the projected outline and the corners the law recorded.
+    pub fn teach(&mut self, outline: Vec<[f64; 2]>, corners: Option<&[(f64, f64)]>) {
         self.taught_outline = outline;
-        if let Some(c) = self.corners(extractor, image) {
-            self.taught_corners = c;
+        if let Some(c) = corners {
+            self.taught_corners = points(c);
         }
     }
 
-    /// Offers the frame rendered at `iteration`: kept when it falls on the spacing, and for
-    /// the point law its corners recorded.
-    pub fn frame(
-        &mut self,
-        iteration: u32,
-        image: &GrayImage,
-        extractor: &mut dyn FeatureExtractor,
-    ) {
-        if let Some(c) = self.corners(extractor, image) {
-            self.corners.push((iteration, c));
+    /// Offers the frame rendered at `iteration` with the corners the law used there: the frame
+    /// kept when it falls on the spacing.
+    pub fn frame(&mut self, iteration: u32, image: &GrayImage, corners: Option<&[(f64, f64)]>) {
+        if let Some(c) = corners {
+            self.corners.push((iteration, points(c)));
         }
         self.keep(iteration, image);
     }
@@ -107,7 +76,7 @@ mod tests {
 
     #[test]
     fn kept_frames_stay_bounded_and_evenly_spaced() {
-        let mut p = Pictures::new(None);
+        let mut p = Pictures::new();
         let img = GrayImage::new(2, 2);
         for it in 0..1000 {
             p.keep(it, &img);

@@ -410,7 +410,7 @@ mod tests {
 
     #[test]
     fn frames_are_deterministic_for_a_seed() {
-        let (mut sc, _) = crate::sim::Scenario::builtin("speckles").unwrap().unwrap();
+        let mut sc = crate::sim::Scenario::builtin("speckles").unwrap().unwrap();
         let tp = sc.target.pose.isometry();
         let cam = tp * sc.taught.isometry();
         let a = render(&Scene::from_scenario(&sc), &cam, 7);

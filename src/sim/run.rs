@@ -10,12 +10,11 @@
 
 use super::SimError;
 use super::pictures::Pictures;
+use super::pose::{PoseError, pose_error_nearest};
 use super::render::{Frame, Scene, render};
-use super::scenario::{PoseFrame, Scenario, Source};
-use super::target;
-use crate::control::CameraModel;
-use crate::robot;
-use crate::servo::{Action, LawTick, Servo, ServoSettings};
+use super::scenario::Scenario;
+use super::setup::{Placement, Setup, Truth, fk, setup};
+use crate::servo::{Action, LawTick};
 pub use crate::servo::{Stop, StopCause};
 use crate::vision::FeatureExtractor;
 use image::GrayImage;
@@ -74,16 +73,6 @@ pub struct StageSpan {
     pub last: u32,
 }
 
-/// Camera pose error against the taught pose, or against the nearest pose that sees the same
-/// image because the target has rotational symmetry (see [`equivalent_taught_poses`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PoseError {
-    /// Distance between the camera origins (m).
-    pub translation_m: f64,
-    /// Angle of the relative rotation (degrees).
-    pub rotation_deg: f64,
-}
-
 /// Everything a run produced, in memory.
 #[derive(Debug, Clone)]
 pub struct RunResult {
@@ -99,8 +88,11 @@ pub struct RunResult {
     pub converged: bool,
     /// Why it stopped.
     pub reason: StopReason,
-    /// Iterations run.
+    /// Iterations that reached the law: the rows of the log (0 when the first frame stops the
+    /// servo before its law runs).
     pub iterations: u32,
+    /// Frames given to the servo, the one it stopped on included.
+    pub steps: u32,
     /// Simulated time (s).
     pub sim_time: f64,
     /// Stages in the order visited.
@@ -152,6 +144,7 @@ pub struct Summary<'a> {
     stop: StopCause,
     reason: &'a str,
     iterations: u32,
+    steps: u32,
     simulated_time_s: f64,
     stages: &'a [StageSpan],
     feature_names: [&'static str; 6],
@@ -185,6 +178,7 @@ impl RunResult {
             stop: self.reason.cause,
             reason: &self.reason.detail,
             iterations: self.iterations,
+            steps: self.steps,
             simulated_time_s: self.sim_time,
             stages: &self.stages,
             feature_names: ["xg", "yg", "area", "alpha_deg", "sx", "sy"],
@@ -206,6 +200,10 @@ impl RunResult {
     }
 }
 
+fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
 /// Angle wrapped to `(-pi/2, pi/2]`: alpha is an axis orientation, defined modulo a half turn.
 fn wrap_half_turn(a: f64) -> f64 {
     use std::f64::consts::{FRAC_PI_2, PI};
@@ -218,324 +216,46 @@ fn wrap_half_turn(a: f64) -> f64 {
     x
 }
 
-/// The taught camera pose turned about the target's normal (through the target frame's origin)
-/// by every step of the target's rotational symmetry of order `n`: every pose that sees the
-/// taught image. The first is the taught pose itself.
-pub fn equivalent_taught_poses(
-    taught: &Isometry3<f64>,
-    target: &Isometry3<f64>,
-    n: u32,
-) -> Vec<Isometry3<f64>> {
-    let mut poses = vec![*taught];
-    poses.extend((1..n).map(|k| {
-        let turn = Isometry3::rotation(
-            nalgebra::Vector3::z() * (2.0 * std::f64::consts::PI * f64::from(k) / f64::from(n)),
-        );
-        target * turn * target.inverse() * taught
-    }));
-    poses
-}
-
-/// The pose error of `cam` against the nearest (smallest rotation) of `taught`.
-pub fn pose_error_nearest(cam: &Isometry3<f64>, taught: &[Isometry3<f64>]) -> PoseError {
-    taught
-        .iter()
-        .map(|t| pose_error(cam, t))
-        .min_by(|a, b| a.rotation_deg.total_cmp(&b.rotation_deg))
-        .unwrap_or(PoseError {
-            translation_m: f64::NAN,
-            rotation_deg: f64::NAN,
-        })
-}
-
-/// The pose error of `cam` against `taught`.
-pub fn pose_error(cam: &Isometry3<f64>, taught: &Isometry3<f64>) -> PoseError {
-    let d = taught.inverse() * cam;
-    PoseError {
-        translation_m: (cam.translation.vector - taught.translation.vector).norm(),
-        rotation_deg: d.rotation.angle().to_degrees(),
-    }
-}
-
-/// Below this smallest singular value of the robot Jacobian the loop stops: the arm cannot
-/// follow a general camera twist any more. The resolved-rate control is damped wherever the
-/// smallest singular value is below 0.05 (`robot::RateOptions::singular_region`), so a path
-/// that passes near the wrist singularity (joint 5 near 0) is carried through it; stopping
-/// already at 1e-3 ended runs the damping would have finished (docs/study.md).
-const SINGULAR: f64 = 1e-6;
-
-fn robot_err(file: &str, e: robot::RobotError) -> SimError {
-    SimError::Robot {
-        file: file.to_string(),
-        source: Box::new(e),
-    }
-}
-
-fn fk(chain: &robot::Chain, q: &[f64], file: &str) -> Result<Isometry3<f64>, SimError> {
-    chain.fk(q).map_err(|e| robot_err(file, e))
-}
-
-/// Degrees (rotational joints) or metres (prismatic) to the chain's units.
-fn joint_units(chain: &robot::Chain, values: &[f64]) -> Vec<f64> {
-    values
-        .iter()
-        .zip(chain.joints())
-        .map(|(x, j)| {
-            if j.kind.is_rotational() {
-                x.to_radians()
-            } else {
-                *x
-            }
-        })
-        .collect()
-}
-
-/// The inverse-kinematics seed: the scenario's, or the middle of every joint's range with the
-/// wrist bent (a camera looking down for the UPJ-class arm).
-fn ik_seed(sc: &Scenario, chain: &robot::Chain, file: &str) -> Result<Vec<f64>, SimError> {
-    match &sc.robot.ik_seed_deg {
-        Some(s) => {
-            let q = joint_units(chain, s);
-            chain.check_joints(&q).map_err(|e| SimError::Invalid {
-                file: file.to_string(),
-                key: "robot.ik_seed_deg".into(),
-                value: format!("{s:?}"),
-                why: e.to_string(),
-            })?;
-            Ok(q)
-        }
-        None => {
-            let mut q: Vec<f64> = chain
-                .limits()
-                .iter()
-                .map(|l| {
-                    if l.lower.is_finite() && l.upper.is_finite() {
-                        0.5 * (l.lower + l.upper)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            chain.clamp_to_limits(&mut q);
-            Ok(q)
-        }
-    }
-}
-
-/// The smallest distance of any joint to one of its position limits.
-fn limit_margin(chain: &robot::Chain, q: &[f64]) -> f64 {
-    chain
-        .limits()
-        .iter()
-        .zip(q)
-        .map(|(l, x)| (x - l.lower).min(l.upper - x))
-        .fold(f64::INFINITY, f64::min)
-}
-
-fn p3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-
-/// Everything a scenario's loop starts from, short of the first frame: the servo (not yet
-/// taught), the scene, and the taught and initial joint positions placed by inverse kinematics.
-#[derive(Debug)]
-pub struct Setup {
-    /// The servo: chain, law, the controller's camera model and the loop settings.
-    pub servo: Servo,
-    /// What the camera sees.
-    pub scene: Scene,
-    /// Joint positions at the taught pose (stage 1).
-    pub q_taught: Vec<f64>,
-    /// Camera pose at the taught joint positions.
-    pub cam_taught: Isometry3<f64>,
-    /// Every camera pose that sees the taught image (the target's rotational symmetry).
-    pub taught_poses: Vec<Isometry3<f64>>,
-    /// Order of the target's rotational symmetry about its normal (1: none).
-    pub target_symmetry: u32,
-    /// Joint positions at the start.
-    pub q_initial: Vec<f64>,
-}
-
-/// Validates a scenario and places its robot: loads the chain, builds the servo and solves the
-/// taught and initial poses. Everything [`simulate`] does before its first frame.
-pub fn setup(sc: &Scenario, source: &Source) -> Result<Setup, SimError> {
-    let file = source.label.clone();
-    sc.validate(&file)?;
-    check_memory(sc, &file)?;
-    let urdf = sc.urdf_text(source)?;
-    let chain = robot::UrdfTree::from_str_named(&urdf, &sc.urdf_origin(source))
-        .and_then(|t| t.chain(&sc.robot.root, &sc.robot.tip))
-        .map_err(|e| robot_err(&file, e))?;
-    let scene = Scene::from_scenario(sc);
-    let target_pose = sc.target.pose.isometry();
-    let (u0, v0) = sc.camera.principal();
-    let model = CameraModel {
-        focal: sc.camera.focal * sc.model.focal_scale,
-        u0: u0 + sc.model.principal_point_offset[0],
-        v0: v0 + sc.model.principal_point_offset[1],
-    };
-
-    // The taught pose, placed by inverse kinematics.
-    let taught_goal = target_pose * sc.taught.isometry();
-    let seed = ik_seed(sc, &chain, &file)?;
-    let q_taught = robot::ik(&chain, &taught_goal, &seed, &robot::IkOptions::default())
-        .map_err(|e| SimError::Unreachable {
-            file: file.clone(),
-            which: "taught",
-            source: Box::new(e),
-        })?
-        .q;
-    let q_taught: Vec<f64> = q_taught.iter().copied().collect();
-    let cam_taught = fk(&chain, &q_taught, &file)?;
-    let target_symmetry = target::rotational_symmetry(&target::outline(&sc.target.shape));
-    let taught_poses = equivalent_taught_poses(&cam_taught, &target_pose, target_symmetry);
-
-    // The start: joint values, or a camera pose through IK seeded at the taught configuration.
-    let q_initial: Vec<f64> = match (&sc.initial.joints_deg, &sc.initial.camera) {
-        (Some(j), _) => {
-            if j.len() != chain.dof() {
-                return Err(SimError::Invalid {
-                    file: file.clone(),
-                    key: "initial.joints_deg".into(),
-                    value: format!("{} values", j.len()),
-                    why: format!("the robot has {} joints", chain.dof()),
-                });
-            }
-            let q = joint_units(&chain, j);
-            chain
-                .check_within_limits(&q, 1e-9)
-                .map_err(|e| SimError::Invalid {
-                    file: file.clone(),
-                    key: "initial.joints_deg".into(),
-                    value: format!("{j:?}"),
-                    why: e.to_string(),
-                })?;
-            q
-        }
-        (None, Some(p)) => {
-            let goal = match sc.initial.frame {
-                PoseFrame::Target => target_pose * p.isometry(),
-                PoseFrame::World => p.isometry(),
-            };
-            // Both the scenario's seed and the taught configuration start the IK; the solution
-            // farther from every joint limit wins (one exactly at a limit cannot move off it).
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            let mut last_err = None;
-            for start in [&seed, &q_taught] {
-                match robot::ik(&chain, &goal, start, &robot::IkOptions::default()) {
-                    Ok(sol) => {
-                        let q: Vec<f64> = sol.q.iter().copied().collect();
-                        let m = limit_margin(&chain, &q);
-                        if best.as_ref().is_none_or(|(bm, _)| m > *bm) {
-                            best = Some((m, q));
-                        }
-                    }
-                    Err(e) => last_err = Some(e),
-                }
-            }
-            match (best, last_err) {
-                (Some((_, q)), _) => q,
-                (None, Some(e)) => {
-                    return Err(SimError::Unreachable {
-                        file: file.clone(),
-                        which: "initial",
-                        source: Box::new(e),
-                    });
-                }
-                (None, None) => unreachable!("two IK attempts, each Ok or Err"),
-            }
-        }
-        (None, None) => {
-            return Err(SimError::Invalid {
-                file: file.clone(),
-                key: "initial".into(),
-                value: "{}".into(),
-                why: "give either joints_deg or camera".into(),
-            });
-        }
-    };
-    let settings = ServoSettings {
-        dt: sc.sim.dt,
-        min_object_pixels: sc.sim.min_object_pixels,
-        min_singular_value: SINGULAR,
-        rate: robot::RateOptions::default(),
-    };
-    Ok(Setup {
-        servo: Servo::new(chain, &sc.control, model, settings),
-        scene,
-        q_taught,
-        cam_taught,
-        taught_poses,
-        target_symmetry,
-        q_initial,
-    })
-}
-
-/// Frame-sized buffers a run holds at most: the front end's copies, the rendered frame and its
-/// source, the taught frame, and the pictures it keeps for its outputs (up to
-/// [`super::pictures::MAX_KEPT`], plus one being added).
-pub const RUN_FRAME_COPIES: u64 =
-    crate::vision::FRONT_END_COPIES + 3 + super::pictures::MAX_KEPT as u64 + 1;
-
-/// Refuses a camera whose run would not fit the memory budget, before anything is made.
-fn check_memory(sc: &Scenario, file: &str) -> Result<(), SimError> {
-    let (width, height) = (sc.camera.width, sc.camera.height);
-    let over = |source: Box<dyn std::error::Error + Send + Sync>| SimError::OverBudget {
-        file: file.to_string(),
-        width,
-        height,
-        source,
-    };
-    let budget = crate::vision::MemoryBudget::from_env().map_err(|e| over(Box::new(e)))?;
-    budget
-        .check_frame(width, height, RUN_FRAME_COPIES)
-        .map_err(|e| over(Box::new(e)))
-}
-
-/// The target's corners projected through the true camera at `cam` (px), in outline order, when
-/// `wanted` (the `points-ideal` law): the outline's vertices for a polygonal target (rectangle,
-/// star, polygon), none for the date core, whose outline is a sampled curve.
-fn true_corners(
-    sc: &Scenario,
-    scene: &Scene,
-    cam: &Isometry3<f64>,
-    wanted: bool,
-) -> Option<Vec<(f64, f64)>> {
-    if !wanted {
-        return None;
-    }
-    if matches!(sc.target.shape, super::scenario::Shape::DateCore { .. }) {
-        return Some(Vec::new());
-    }
-    Some(
+/// Writes the target's corners projected through the true camera at `cam` (px, outline order)
+/// where a `points-ideal` law reads them: the outline's vertices for a polygonal target
+/// (rectangle, star, polygon), none for the date core, whose outline is a sampled curve.
+fn tell_truth(sc: &Scenario, scene: &Scene, cam: &Isometry3<f64>, truth: Option<&Truth>) {
+    let Some(truth) = truth else { return };
+    let corners = if matches!(sc.target.shape, super::scenario::Shape::DateCore { .. }) {
+        Vec::new()
+    } else {
         scene
             .project(cam, &scene.target)
             .iter()
             .map(|p| (p.x, p.y))
-            .collect(),
-    )
+            .collect()
+    };
+    if let Ok(mut t) = truth.lock() {
+        *t = corners;
+    }
 }
 
 /// Everything [`simulate`] does before its loop and on its first frame, without keeping
-/// anything: [`setup`], the taught frame rendered and taught to the servo on `extractor`, then
+/// anything: the set-up, the taught frame rendered and taught to the servo on `extractor`, then
 /// the first frame at the initial pose rendered and given to the servo. `Ok` exactly when a run
 /// gets past its set-up and does not stop at its first frame (other than by converging).
-pub fn check(
-    sc: &Scenario,
-    source: &Source,
-    extractor: &mut dyn FeatureExtractor,
-) -> Result<(), SimError> {
-    let file = source.label.clone();
-    let mut s = setup(sc, source)?;
-    let taught_frame = render(&s.scene, &s.cam_taught, 0);
-    let points = true_corners(sc, &s.scene, &s.cam_taught, s.servo.needs_points());
-    s.servo
-        .teach_frame_with_points(extractor, &taught_frame.image, &s.q_taught, points)
+pub fn check(sc: &Scenario, extractor: &mut dyn FeatureExtractor) -> Result<(), SimError> {
+    let file = sc.source().label.clone();
+    let Setup {
+        mut servo,
+        scene,
+        placement,
+        truth,
+    } = setup(sc)?;
+    let taught_frame = render(&scene, &placement.camera_taught, 0);
+    tell_truth(sc, &scene, &placement.camera_taught, truth.as_ref());
+    servo
+        .teach(extractor, &taught_frame.image, &placement.q_taught)
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
-    let cam = fk(s.servo.chain(), &s.q_initial, &file)?;
-    let first = render(&s.scene, &cam, 1);
+    let cam = fk(servo.chain(), &placement.q_initial, &file)?;
+    let first = render(&scene, &cam, 1);
     if first.true_depth.is_nan() || first.true_depth <= 0.0 {
         return Err(SimError::FirstFrame {
             file,
@@ -545,10 +265,9 @@ pub fn check(
             ),
         });
     }
-    let points = true_corners(sc, &s.scene, &cam, s.servo.needs_points());
-    if let Action::Stop(stop) = s
-        .servo
-        .step_with_points(extractor, &first.image, &s.q_initial, points)
+    tell_truth(sc, &scene, &cam, truth.as_ref());
+    if let Action::Stop(stop) = servo
+        .step(extractor, &first.image, &placement.q_initial)
         .action
         && stop.cause != StopCause::Converged
     {
@@ -560,46 +279,45 @@ pub fn check(
     Ok(())
 }
 
-/// Runs a scenario's closed loop with the given front end: [`setup`], teaching at the taught
-/// pose, then one [`Servo::step`] per rendered frame. `progress` is called after every
-/// iteration with (iteration, stage, law error norm).
+/// Runs a scenario's closed loop with the given front end: the set-up, teaching at the taught
+/// pose, then one [`Servo::step`](crate::Servo::step) per rendered frame. `progress` is called
+/// after every iteration with (iteration, stage, law error norm).
 pub fn simulate(
     sc: &Scenario,
-    source: &Source,
     extractor: &mut dyn FeatureExtractor,
     opts: &RunOptions,
     progress: &mut dyn FnMut(u32, u8, f64),
 ) -> Result<RunResult, SimError> {
-    let file = source.label.clone();
+    let file = sc.source().label.clone();
     let Setup {
         mut servo,
         scene,
+        placement,
+        truth,
+    } = setup(sc)?;
+    let Placement {
         q_taught,
-        cam_taught,
-        taught_poses,
-        target_symmetry,
+        camera_taught: cam_taught,
         q_initial,
-    } = setup(sc, source)?;
+        target_symmetry,
+        taught_poses,
+    } = placement;
 
     // Stage 1: teaching at the taught pose.
     let taught_frame = render(&scene, &cam_taught, 0);
-    let ideal = servo.needs_points();
-    let (desired, taught_depth) = servo
-        .teach_frame_with_points(
-            extractor,
-            &taught_frame.image,
-            &q_taught,
-            true_corners(sc, &scene, &cam_taught, ideal),
-        )
+    tell_truth(sc, &scene, &cam_taught, truth.as_ref());
+    let taught = servo
+        .teach(extractor, &taught_frame.image, &q_taught)
         .map_err(|e| SimError::Teach {
             source: Box::new(e),
         })?;
+    let (desired, taught_depth) = (taught.features, taught.depth);
     let model = servo.camera();
-    let mut pictures = Pictures::new(servo.needs_mask().then_some(sc.control.corner_tolerance_px));
+    let mut pictures = Pictures::new();
     if !opts.skip_frames {
         let outline = scene.project(&cam_taught, &scene.target);
         let outline = outline.iter().map(|p| [p.x, p.y]).collect();
-        pictures.teach(outline, extractor, &taught_frame.image);
+        pictures.teach(outline, taught.seen.corners.as_deref());
     }
 
     let mut q = q_initial;
@@ -623,21 +341,20 @@ pub fn simulate(
     let mut last_cam = fk(servo.chain(), &q, &file)?;
     let mut last_depth = (f64::NAN, f64::NAN);
     let mut iterations = 0;
+    let mut steps = 0;
 
     for it in 0..cap {
         let cam = fk(servo.chain(), &q, &file)?;
         last_cam = cam;
         let frame = render(&scene, &cam, u64::from(it) + 1);
-        if !opts.skip_frames {
-            pictures.frame(it, &frame.image, extractor);
-        }
         let pe = pose_error_nearest(&cam, &taught_poses);
-        let tick = servo.step_with_points(
-            extractor,
-            &frame.image,
-            &q,
-            true_corners(sc, &scene, &cam, ideal),
-        );
+        tell_truth(sc, &scene, &cam, truth.as_ref());
+        let tick = servo.step(extractor, &frame.image, &q);
+        steps = it + 1;
+        if !opts.skip_frames {
+            let corners = tick.seen.as_ref().and_then(|s| s.corners.as_deref());
+            pictures.frame(it, &frame.image, corners);
+        }
         if let Some(depth) = tick.depth {
             last_depth = (depth, frame.true_depth);
         }
@@ -716,12 +433,13 @@ pub fn simulate(
     let target_outline = scene.target.iter().map(|p| [p.x, p.y, p.z]).collect();
     Ok(RunResult {
         scenario: sc.name.clone(),
-        source: source.label.clone(),
+        source: sc.source().label.clone(),
         law: servo.law_name().to_string(),
         backend: extractor.name().to_string(),
         converged,
         reason,
         iterations,
+        steps,
         sim_time: f64::from(iterations) * dt,
         stages,
         desired,
@@ -758,48 +476,5 @@ mod tests {
         assert!((wrap_half_turn(PI - 0.1) + 0.1).abs() < 1e-12);
         assert!((wrap_half_turn(-PI + 0.1) - 0.1).abs() < 1e-12);
         assert!((wrap_half_turn(0.3) - 0.3).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_half_turn_about_a_symmetric_targets_normal_is_no_error() {
-        // Target tilted and moved; the taught camera 0.3 m along its normal.
-        let target = Isometry3::new(
-            nalgebra::Vector3::new(0.5, 0.1, 0.03),
-            nalgebra::Vector3::new(0.0, -0.5, 0.2),
-        );
-        let taught = target
-            * Isometry3::new(
-                nalgebra::Vector3::new(0.0, 0.0, 0.3),
-                nalgebra::Vector3::new(std::f64::consts::PI, 0.0, 0.0),
-            );
-        let half_turn = target
-            * Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::PI)
-            * target.inverse()
-            * taught;
-        let raw = pose_error(&half_turn, &taught);
-        assert!((raw.rotation_deg - 180.0).abs() < 1e-9, "{raw:?}");
-        let one = equivalent_taught_poses(&taught, &target, 1);
-        assert_eq!(pose_error_nearest(&half_turn, &one), raw);
-        let two = equivalent_taught_poses(&taught, &target, 2);
-        let e = pose_error_nearest(&half_turn, &two);
-        assert!(e.translation_m < 1e-12 && e.rotation_deg < 1e-6, "{e:?}");
-        // A quarter turn is not equivalent for a two-fold target: 90 deg either way.
-        let quarter = target
-            * Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::FRAC_PI_2)
-            * target.inverse()
-            * taught;
-        assert!((pose_error_nearest(&quarter, &two).rotation_deg - 90.0).abs() < 1e-9);
-    }
-
-    #[test]
-    fn pose_error_measures_distance_and_angle() {
-        let a = Isometry3::identity();
-        let b = Isometry3::new(
-            nalgebra::Vector3::new(0.003, 0.004, 0.0),
-            nalgebra::Vector3::new(0.0, 0.0, 2f64.to_radians()),
-        );
-        let e = pose_error(&b, &a);
-        assert!((e.translation_m - 0.005).abs() < 1e-12);
-        assert!((e.rotation_deg - 2.0).abs() < 1e-9);
     }
 }

@@ -67,6 +67,9 @@ pub struct Scenario {
     pub vision: Params,
     /// Time step, iteration cap, seed.
     pub sim: SimSpec,
+    /// Where it was read from (relative robot paths resolve against it).
+    #[serde(skip)]
+    source: Source,
 }
 
 /// The true camera: what the renderer uses.
@@ -292,16 +295,9 @@ pub struct SimSpec {
     /// Seed of the image noise and speckles.
     #[serde(default)]
     pub seed: u64,
-    /// Fewer object pixels than this count as the object lost.
-    #[serde(default = "default_min_pixels")]
-    pub min_object_pixels: u64,
     /// Sub-rows per pixel row of the anti-aliased rasterizer.
     #[serde(default = "default_supersample")]
     pub supersample: u32,
-}
-
-fn default_min_pixels() -> u64 {
-    50
 }
 
 fn default_supersample() -> u32 {
@@ -309,7 +305,7 @@ fn default_supersample() -> u32 {
 }
 
 /// Where a scenario came from, for error messages and relative paths.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Source {
     /// The file name, or `builtin:NAME`.
     pub label: String,
@@ -327,12 +323,23 @@ impl Scenario {
             file: label.to_string(),
             message: e.to_string().trim_end().replace('\n', " | "),
         })?;
+        let mut sc = sc;
+        sc.source = Source {
+            label: label.to_string(),
+            dir: None,
+        };
         sc.validate(label)?;
         Ok(sc)
     }
 
+    /// Where the scenario came from: its file (relative robot paths resolve against the file's
+    /// folder) or `builtin:NAME`.
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
     /// Reads and checks a scenario file.
-    pub fn from_file(path: &Path) -> Result<(Self, Source), SimError> {
+    pub fn from_file(path: &Path) -> Result<Self, SimError> {
         let label = path.display().to_string();
         let read = |source| SimError::Read {
             file: label.clone(),
@@ -354,20 +361,19 @@ impl Scenario {
                 format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
             ))
         })?;
-        let sc = Self::from_toml_str(&text, &label)?;
-        let dir = path.parent().map(Path::to_path_buf);
-        Ok((sc, Source { label, dir }))
+        let mut sc = Self::from_toml_str(&text, &label)?;
+        sc.source.dir = path.parent().map(Path::to_path_buf);
+        Ok(sc)
     }
 
     /// A built-in scenario by name.
-    pub fn builtin(name: &str) -> Option<Result<(Self, Source), SimError>> {
+    pub fn builtin(name: &str) -> Option<Result<Self, SimError>> {
         let (_, text) = BUILTIN.iter().find(|(n, _)| *n == name)?;
-        let label = format!("builtin:{name}");
-        Some(Self::from_toml_str(text, &label).map(|sc| (sc, Source { label, dir: None })))
+        Some(Self::from_toml_str(text, &format!("builtin:{name}")))
     }
 
     /// A built-in scenario by name, or else a file path.
-    pub fn load(name_or_file: &str) -> Result<(Self, Source), SimError> {
+    pub fn load(name_or_file: &str) -> Result<Self, SimError> {
         if let Some(r) = Self::builtin(name_or_file) {
             return r;
         }
@@ -386,7 +392,8 @@ impl Scenario {
     }
 
     /// How errors name the scenario's robot description: its path, or `builtin:NAME`.
-    pub fn urdf_origin(&self, source: &Source) -> String {
+    pub fn urdf_origin(&self) -> String {
+        let source = &self.source;
         if self.robot.urdf.starts_with("builtin:") {
             return self.robot.urdf.clone();
         }
@@ -397,7 +404,8 @@ impl Scenario {
     }
 
     /// The URDF text of the scenario's robot.
-    pub fn urdf_text(&self, source: &Source) -> Result<String, SimError> {
+    pub fn urdf_text(&self) -> Result<String, SimError> {
+        let source = &self.source;
         if let Some(name) = self.robot.urdf.strip_prefix("builtin:") {
             return BUILTIN_ROBOTS
                 .iter()
@@ -720,13 +728,6 @@ impl Scenario {
                 "sim.supersample",
                 sim.supersample.to_string(),
                 "must be in 1..=64",
-            ));
-        }
-        if sim.min_object_pixels < 3 {
-            return Err(bad(
-                "sim.min_object_pixels",
-                sim.min_object_pixels.to_string(),
-                "must be at least 3",
             ));
         }
         self.control.validate().map_err(|e| match e {

@@ -18,5 +18,7 @@ mod statistics;
 
 pub use envelope::{Envelope, Scene, Start};
 pub use error::StudyError;
-pub use montecarlo::{MethodShapeSummary, Outcome, StudyConfig, StudyReport, TrialRunner};
+pub use montecarlo::{
+    Category, MethodShapeSummary, Outcome, StudyConfig, StudyReport, TrialRunner,
+};
 pub use output::OutputDir;

@@ -6,22 +6,66 @@ use super::markdown::{Table, sig};
 use super::statistics::Quantiles;
 use super::{OutputDir, StudyError, plot};
 use crate::control::Method;
+use crate::servo::StopCause;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// The category of a run whose method does not apply to the trial's target (point servoing on a
-/// target without corners): neither a success nor a failure.
-pub const NOT_APPLICABLE: &str = "not applicable";
+/// How a run ended, for grouping: the servo's stop cause, or one of the two ways a run does not
+/// get going. Written in `study.json` as its label (`"converged"`, `"object lost"`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Category {
+    /// The servo ran and stopped for this cause ([`StopCause::Converged`] on success).
+    Stop(StopCause),
+    /// The method does not apply to the trial's target (point servoing on a target without
+    /// corners): neither a success nor a failure.
+    NotApplicable,
+    /// The run could not be set up (teaching failed, an unreachable pose, ...).
+    SetUpError,
+}
+
+impl Category {
+    /// The label reports and `study.json` use.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Category::Stop(c) => c.label(),
+            Category::NotApplicable => "not applicable",
+            Category::SetUpError => "set-up error",
+        }
+    }
+}
+
+impl std::fmt::Display for Category {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.label())
+    }
+}
+
+impl From<Category> for String {
+    fn from(c: Category) -> String {
+        c.label().to_string()
+    }
+}
+
+impl TryFrom<String> for Category {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        [Category::NotApplicable, Category::SetUpError]
+            .into_iter()
+            .chain(StopCause::ALL.into_iter().map(Category::Stop))
+            .find(|c| c.label() == s)
+            .ok_or_else(|| format!("unknown outcome category {s:?}"))
+    }
+}
 
 /// How one closed-loop run ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
     /// The law reported convergence.
     pub converged: bool,
-    /// Short, stable failure category for grouping (`"converged"` on success), e.g.
-    /// `"object lost"`, `"corner count mismatch"`, `"iteration cap"`.
-    pub category: String,
+    /// How the run ended, for grouping.
+    pub category: Category,
     /// The full reason, as the loop gave it.
     pub reason: String,
     /// Iterations run.
@@ -61,12 +105,12 @@ pub fn failure_examples(r: &StudyReport) -> Vec<(Method, String, usize)> {
     for &m in &r.config.methods {
         for t in &r.trials {
             for o in t.outcomes.iter().filter(|o| o.method == m) {
-                let c = &o.outcome.category;
+                let c = o.outcome.category;
                 if !o.outcome.converged
-                    && c != NOT_APPLICABLE
-                    && !out.iter().any(|(om, oc, _)| *om == m && oc == c)
+                    && c != Category::NotApplicable
+                    && !out.iter().any(|(om, oc, _)| *om == m && oc == c.label())
                 {
-                    out.push((m, c.clone(), t.index));
+                    out.push((m, c.label().to_string(), t.index));
                 }
             }
         }
@@ -84,7 +128,7 @@ pub fn write_replays(
     let mut n = 0;
     for t in &r.trials {
         for o in &t.outcomes {
-            if o.outcome.converged || o.outcome.category == NOT_APPLICABLE {
+            if o.outcome.converged || o.outcome.category == Category::NotApplicable {
                 continue;
             }
             if let Some(text) = runner.replay(&t.shape, o.method, &t.setup, t.seed) {
@@ -340,12 +384,15 @@ fn summarize_runs(
         ok.iter().filter_map(|o| f(o)).collect()
     };
     let mut failures = BTreeMap::new();
-    let not_applicable = runs.iter().filter(|o| o.category == NOT_APPLICABLE).count();
+    let not_applicable = runs
+        .iter()
+        .filter(|o| o.category == Category::NotApplicable)
+        .count();
     for o in runs
         .iter()
-        .filter(|o| !o.converged && o.category != NOT_APPLICABLE)
+        .filter(|o| !o.converged && o.category != Category::NotApplicable)
     {
-        *failures.entry(o.category.clone()).or_insert(0) += 1;
+        *failures.entry(o.category.label().to_string()).or_insert(0) += 1;
     }
     let applicable = runs.len() - not_applicable;
     let accurate = ok
@@ -741,12 +788,11 @@ mod tests {
             let converged = start.tilt_deg < limit;
             Outcome {
                 converged,
-                category: if converged {
-                    "converged"
+                category: Category::Stop(if converged {
+                    StopCause::Converged
                 } else {
-                    "iteration cap"
-                }
-                .into(),
+                    StopCause::IterationCap
+                }),
                 reason: String::new(),
                 iterations: (start.tilt_deg * 10.0) as u32 + (seed % 3) as u32,
                 sim_time_s: start.tilt_deg,

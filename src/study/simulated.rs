@@ -4,17 +4,14 @@
 use super::StudyError;
 use super::compare::{OcclusionBench, View};
 use super::envelope::{Scene, Start};
-use super::montecarlo::{NOT_APPLICABLE, Outcome, TrialRunner};
+use super::montecarlo::{Category, Outcome, TrialRunner};
 use crate::backend::{self, BackendKind};
 use crate::control::{ControlError, Method};
-use crate::features::ThesisFeatures;
-use crate::features::corners::detect_corners;
 use crate::robot::{self, Chain};
+use crate::servo::{Seen, Servo, ServoError};
 use crate::sim::run::RunResult;
-use crate::sim::scenario::{InitialSpec, PoseFrame, Source};
-use crate::sim::{RunOptions, Scenario, simulate};
-use crate::vision::RawMoments;
-use image::GrayImage;
+use crate::sim::scenario::{InitialSpec, PoseFrame};
+use crate::sim::{RunOptions, Scenario, SimError, simulate};
 use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 
@@ -43,7 +40,6 @@ fn check_tolerance(t: Option<f64>) -> Result<(), StudyError> {
 /// A shape's scenario, robot and taught configuration, loaded once.
 struct Prepared {
     sc: Scenario,
-    source: Source,
     chain: Chain,
     q_taught: Vec<f64>,
     target_pose: Isometry3<f64>,
@@ -51,15 +47,14 @@ struct Prepared {
 
 impl Prepared {
     fn load(scenario: &str) -> Result<Self, StudyError> {
-        let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
-        // The simulator's set-up places the taught pose by IK.
-        let setup = crate::sim::run::setup(&sc, &source).map_err(|e| sim_error(scenario, e))?;
-        let chain = setup.servo.chain().clone();
+        let sc = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
+        // The simulator's placement of the taught pose by IK.
+        let chain = sc.chain().map_err(|e| sim_error(scenario, e))?;
+        let placement = sc.place(&chain).map_err(|e| sim_error(scenario, e))?;
         let target_pose = sc.target.pose.isometry();
         Ok(Self {
-            q_taught: setup.q_taught,
+            q_taught: placement.q_taught,
             sc,
-            source,
             chain,
             target_pose,
         })
@@ -79,40 +74,40 @@ impl Prepared {
     }
 }
 
-/// How a simulator run maps onto a study outcome.
-/// Runs `sc` on a fresh front end of `backend`, without keeping frames.
+/// Runs `sc` on a fresh front end of `backend`, without keeping frames. A run that does not get
+/// going says how, typed ([`Category::NotApplicable`] or [`Category::SetUpError`]).
 fn simulate_quietly(
     sc: &Scenario,
-    source: &Source,
     backend: BackendKind,
     max_iterations: Option<u32>,
-) -> Result<RunResult, String> {
+) -> Result<RunResult, (Category, String)> {
     let mut ex = backend::open(backend, sc.vision)
-        .map_err(|e| e.to_string())?
+        .map_err(|e| (Category::SetUpError, e.to_string()))?
         .extractor;
     let opts = RunOptions {
         max_iterations,
         skip_frames: true,
     };
-    simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| {
+    simulate(sc, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| {
         let not_applicable = matches!(
             &e,
-            crate::sim::SimError::Teach { source }
-                if matches!(**source, crate::servo::ServoError::Control(ControlError::NotApplicable { .. }))
+            SimError::Teach { source }
+                if matches!(**source, ServoError::Control(ControlError::NotApplicable { .. }))
         );
-        let text = crate::error_chain(&e);
-        if not_applicable {
-            format!("{NOT_APPLICABLE}: {text}")
+        let category = if not_applicable {
+            Category::NotApplicable
         } else {
-            text
-        }
+            Category::SetUpError
+        };
+        (category, crate::error_chain(&e))
     })
 }
 
-fn outcome(r: Result<RunResult, String>) -> Outcome {
+/// How a simulator run maps onto a study outcome.
+fn outcome(r: Result<RunResult, (Category, String)>) -> Outcome {
     match r {
         Ok(r) => {
-            let category = r.reason.cause.label().to_string();
+            let category = Category::Stop(r.reason.cause);
             let pe = r.final_pose_error;
             let finite = pe.translation_m.is_finite() && pe.rotation_deg.is_finite();
             Outcome {
@@ -125,14 +120,9 @@ fn outcome(r: Result<RunResult, String>) -> Outcome {
                 final_rotation_deg: finite.then_some(pe.rotation_deg),
             }
         }
-        Err(e) => Outcome {
+        Err((category, e)) => Outcome {
             converged: false,
-            category: if e.starts_with(NOT_APPLICABLE) {
-                NOT_APPLICABLE
-            } else {
-                "set-up error"
-            }
-            .into(),
+            category,
             reason: e,
             iterations: 0,
             sim_time_s: 0.0,
@@ -317,14 +307,13 @@ impl TrialRunner for SimRunner {
     ) -> Outcome {
         let r = self
             .trial_scenario(shape, method, setup, seed)
-            .and_then(|(sc, source)| {
-                simulate_quietly(&sc, source, self.backend, self.max_iterations)
-            });
+            .map_err(|e| (Category::SetUpError, e))
+            .and_then(|sc| simulate_quietly(&sc, self.backend, self.max_iterations));
         outcome(r)
     }
 
     fn replay(&self, shape: &str, method: Method, setup: &[f64], seed: u64) -> Option<String> {
-        let (mut sc, _) = self.trial_scenario(shape, method, setup, seed).ok()?;
+        let mut sc = self.trial_scenario(shape, method, setup, seed).ok()?;
         if let Some(n) = self.max_iterations {
             sc.sim.max_iterations = n;
         }
@@ -346,7 +335,7 @@ impl SimRunner {
         method: Method,
         setup: &[f64],
         seed: u64,
-    ) -> Result<(Scenario, &Source), String> {
+    ) -> Result<Scenario, String> {
         let p = self.get(shape).map_err(|e| e.to_string())?;
         let mut sc = p.sc.clone();
         sc.control.method = method;
@@ -359,7 +348,7 @@ impl SimRunner {
             frame: PoseFrame::Target,
         };
         sc.sim.seed = seed;
-        Ok((sc, &p.source))
+        Ok(sc)
     }
 }
 
@@ -367,7 +356,6 @@ impl SimRunner {
 pub struct SimOcclusion {
     sc: Scenario,
     corner_tolerance: Option<f64>,
-    source: Source,
     backend: BackendKind,
     max_iterations: Option<u32>,
 }
@@ -382,7 +370,7 @@ impl SimOcclusion {
         corner_tolerance: Option<f64>,
     ) -> Result<Self, StudyError> {
         check_tolerance(corner_tolerance)?;
-        let (sc, source) = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
+        let sc = Scenario::load(scenario).map_err(|e| sim_error(scenario, e))?;
         if sc.occluder.is_none() {
             return Err(StudyError::Parameter {
                 key: "scenario".into(),
@@ -393,7 +381,6 @@ impl SimOcclusion {
         Ok(Self {
             sc,
             corner_tolerance,
-            source,
             backend,
             max_iterations,
         })
@@ -414,46 +401,59 @@ impl SimOcclusion {
         sc
     }
 
-    /// One iteration of the loop: the taught and the first frame, as the simulator renders them.
-    fn first_frames(&self, occluded: bool) -> Result<(GrayImage, GrayImage), StudyError> {
-        let sc = self.variant(Method::Thesis, occluded);
-        let setup =
-            crate::sim::run::setup(&sc, &self.source).map_err(|e| sim_error(&sc.name, e))?;
+    /// What the point law sees at the taught pose and at the first frame (with or without the
+    /// occluder): the corners the scenario's point law records when taught on the frame the
+    /// simulator renders there (its rule for a view it has not seen: the fewest-corner polygon
+    /// that explains the contour).
+    fn views(&self, occluded: bool) -> Result<(View, View), StudyError> {
+        let sc = self.variant(Method::Points, occluded);
+        let name = sc.name.clone();
+        let chain = sc.chain().map_err(|e| sim_error(&name, e))?;
+        let placement = sc.place(&chain).map_err(|e| sim_error(&name, e))?;
         let scene = crate::sim::Scene::from_scenario(&sc);
-        let cam = setup
-            .servo
-            .chain()
-            .fk(&setup.q_initial)
-            .map_err(|e| sim_error(&sc.name, e))?;
+        let cam = chain
+            .fk(&placement.q_initial)
+            .map_err(|e| sim_error(&name, e))?;
         // The frame indices the simulator renders them with (0: taught, 1: the first).
-        let taught = crate::sim::render(&scene, &setup.cam_taught, 0).image;
+        let taught = crate::sim::render(&scene, &placement.camera_taught, 0).image;
         let first = crate::sim::render(&scene, &cam, 1).image;
-        Ok((taught, first))
-    }
-
-    fn view(&self, frame: &GrayImage) -> Result<View, StudyError> {
-        let mut ex = backend::open(self.backend, self.sc.vision)
+        let mut servo = Servo::from_scenario(&sc).map_err(|e| sim_error(&name, e))?;
+        let mut ex = backend::open(self.backend, sc.vision)
             .map_err(|e| sim_error("backend", e))?
             .extractor;
-        let stages = ex.stages(frame).map_err(|e| sim_error("front end", e))?;
-        let (u0, v0) = self.sc.camera.principal();
-        let (u0, v0) = (
-            u0 + self.sc.model.principal_point_offset[0],
-            v0 + self.sc.model.principal_point_offset[1],
-        );
-        let raw = RawMoments::of_mask(&stages.mask);
-        let f = ThesisFeatures::from_raw(&raw, u0, v0).map_err(|e| sim_error("features", e))?;
-        let c = detect_corners(&stages.mask, self.tolerance());
-        let corners = if c.is_empty() {
-            Err("no corners found".into())
-        } else {
-            Ok(c.iter().map(|&(u, v)| [u - u0, v - v0]).collect())
+        let model = servo.camera();
+        let taught = servo
+            .teach(ex.as_mut(), &taught, &placement.q_taught)
+            .map_err(|e| sim_error("teaching", e))?;
+        let desired = view_of(&taught.seen, model.u0, model.v0)?;
+        let mut fresh = Servo::from_scenario(&sc).map_err(|e| sim_error(&name, e))?;
+        let initial = match fresh.teach(ex.as_mut(), &first, &placement.q_initial) {
+            Ok(t) => view_of(&t.seen, model.u0, model.v0)?,
+            Err(e) => {
+                let seen = Seen::of_frame(ex.as_mut(), &first, false)
+                    .map_err(|e| sim_error("front end", e))?;
+                let mut v = view_of(&seen, model.u0, model.v0)?;
+                v.corners = Err(format!("no corners: {}", crate::error_chain(&e)));
+                v
+            }
         };
-        Ok(View {
-            corners,
-            moments: f.to_array(),
-        })
+        Ok((desired, initial))
     }
+}
+
+/// The occlusion table's view of what the servo saw: the thesis features and the point law's
+/// corners relative to the principal point (or why it had none).
+fn view_of(seen: &Seen, u0: f64, v0: f64) -> Result<View, StudyError> {
+    let f = crate::features::ThesisFeatures::from_raw(&seen.moments, u0, v0)
+        .map_err(|e| sim_error("features", e))?;
+    let corners = match &seen.corners {
+        Some(c) if !c.is_empty() => Ok(c.iter().map(|&(u, v)| [u - u0, v - v0]).collect()),
+        _ => Err("no corners found".to_string()),
+    };
+    Ok(View {
+        corners,
+        moments: f.to_array(),
+    })
 }
 
 impl OcclusionBench for SimOcclusion {
@@ -462,20 +462,15 @@ impl OcclusionBench for SimOcclusion {
     }
 
     fn desired(&self) -> Result<View, StudyError> {
-        self.view(&self.first_frames(true)?.0)
+        Ok(self.views(true)?.0)
     }
 
     fn initial(&self, occluded: bool) -> Result<View, StudyError> {
-        self.view(&self.first_frames(occluded)?.1)
+        Ok(self.views(occluded)?.1)
     }
 
     fn run(&self, method: Method, occluded: bool) -> Outcome {
         let sc = self.variant(method, occluded);
-        outcome(simulate_quietly(
-            &sc,
-            &self.source,
-            self.backend,
-            self.max_iterations,
-        ))
+        outcome(simulate_quietly(&sc, self.backend, self.max_iterations))
     }
 }
