@@ -343,7 +343,7 @@ fn task1_log_is_identical_on_gpu_and_cpu() {
         let result = ibvs::sim::simulate(&sc, ex, &options, &mut |_, _, _| {}).expect("simulation");
         assert!(result.converged, "{label}: task1 converges");
         let out = dir.path().join(label);
-        ibvs::sim::output::write_run(&result, &out, false).expect("outputs");
+        ibvs::report::output::write_run(&result, &out, false).expect("outputs");
         logs.push(std::fs::read(out.join("log.csv")).expect("log.csv"));
     }
     assert!(

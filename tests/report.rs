@@ -3,8 +3,8 @@
 //! exist, the animation holds the run, and task 1's outputs stay small.
 
 use ibvs::backend::{self, BackendKind};
+use ibvs::report::output::write_run_with;
 use ibvs::report::{ReportOptions, broken_links, svg_texts};
-use ibvs::sim::output::write_run_with;
 use ibvs::sim::{RunOptions, RunResult, Scenario, simulate};
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! front end, bad scenario files give one clear error, a lost target stops the loop safely.
 
 use ibvs::backend::{self, BackendKind};
-use ibvs::sim::output::write_run;
+use ibvs::report::output::write_run;
 use ibvs::sim::run::{RunResult, StopCause};
 use ibvs::sim::{BUILTIN, RunOptions, Scenario, SimError, simulate};
 use std::path::Path;

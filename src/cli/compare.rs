@@ -64,7 +64,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     out.write_json("compare.json", &report)?;
     let md = render_markdown(&report);
     out.write("compare.md", &md)?;
-    let plots = ibvs::study::plot::compare_plots(&report, out.dir())?;
+    let plots = ibvs::study::compare::compare_plots(&report, out.dir())?;
     ibvs::study::plot::write_html(
         out.dir(),
         &format!("ibvs compare {}", report.scenario),

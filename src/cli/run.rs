@@ -2,7 +2,7 @@
 
 use ibvs::backend::{self, BackendKind};
 use ibvs::report;
-use ibvs::sim::output;
+use ibvs::report::output;
 use ibvs::sim::{RunOptions, Scenario, simulate};
 use std::io::IsTerminal;
 use std::path::PathBuf;

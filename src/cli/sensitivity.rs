@@ -25,7 +25,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     out.write_json("sensitivity.json", &report)?;
     let md = render_markdown(&report);
     out.write("sensitivity.md", &md)?;
-    let plots = ibvs::study::plot::sensitivity_plots(&report, out.dir())?;
+    let plots = ibvs::study::sensitivity::sensitivity_plots(&report, out.dir())?;
     ibvs::study::plot::write_html(
         out.dir(),
         "ibvs sensitivity (thesis Table 3-1)",

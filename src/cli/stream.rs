@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use ibvs::backend::{self, BackendKind};
 use ibvs::features::FeatureError;
 use ibvs::frames::{
-    FrameFile, FramePool, FrameProcessor, FrameReader, MAX_THREADS, Observation, StreamFormat,
+    FrameFile, FramePool, FrameProcessor, FrameReader, FrameRecord, MAX_THREADS, StreamFormat,
 };
 use ibvs::vision::{FRONT_END_COPIES, MemoryBudget, Params, Polarity, RawMoments, VisionError};
 use std::io::{self, BufReader, Write};
@@ -113,7 +113,7 @@ struct Line<'a> {
 }
 
 /// One frame's JSON line.
-fn json_line(index: u64, r: &Result<Observation, VisionError>) -> Line<'_> {
+fn json_line(index: u64, r: &Result<FrameRecord, VisionError>) -> Line<'_> {
     let mut line = Line {
         features: None,
         features_error: None,
@@ -262,7 +262,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let mut read = move |frame: &mut [u8]| -> anyhow::Result<bool> { Ok(reader.read_into(frame)?) };
     let mut out = io::BufWriter::new(io::stdout().lock());
-    let mut emit = |index: u64, r: Result<Observation, VisionError>| -> anyhow::Result<bool> {
+    let mut emit = |index: u64, r: Result<FrameRecord, VisionError>| -> anyhow::Result<bool> {
         if let Err(e @ (VisionError::SizeMismatch { .. } | VisionError::EmptyImage { .. })) = &r {
             bail!("frame {index}: {e}");
         }

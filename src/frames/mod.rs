@@ -8,7 +8,7 @@ mod processor;
 mod reader;
 
 pub use pool::{FramePool, MAX_THREADS};
-pub use processor::{FrameProcessor, Observation};
+pub use processor::{FrameProcessor, FrameRecord};
 #[cfg(any(unix, windows))]
 pub use reader::FrameFile;
 pub use reader::{FrameReader, MAX_PGM_HEADER_BYTES, ReadError, StreamFormat};

@@ -24,7 +24,7 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 
-use super::Observation;
+use super::FrameRecord;
 
 /// The most worker threads a pool starts.
 pub const MAX_THREADS: usize = 256;
@@ -327,7 +327,7 @@ impl Drop for Finish<'_> {
 ///
 /// Each worker thread makes its own [`FeatureExtractor`] with the factory given to
 /// [`FramePool::new`] (so the extractor need not be `Send`). [`FramePool::run`] reads frames
-/// into free buffers, hands them to the workers and passes each frame's [`Observation`] to the
+/// into free buffers, hands them to the workers and passes each frame's [`FrameRecord`] to the
 /// caller in the order the frames were read; [`FramePool::run_in_workers`] has the workers read
 /// the frames. The principal point defaults to the image centre, as
 /// [`FrameProcessor`](super::FrameProcessor)'s.
@@ -495,7 +495,7 @@ impl FramePool {
     pub fn run<E>(
         &mut self,
         mut read: impl FnMut(&mut [u8]) -> Result<bool, E>,
-        mut emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+        mut emit: impl FnMut(u64, Result<FrameRecord, VisionError>) -> Result<bool, E>,
     ) -> Result<u64, E> {
         let slots = self.ring.len() as u64;
         let (mut next_read, mut next_emit, mut in_flight) = (0u64, 0u64, 0usize);
@@ -625,7 +625,7 @@ impl FramePool {
     pub fn run_in_workers<R, E>(
         &mut self,
         read: R,
-        emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+        emit: impl FnMut(u64, Result<FrameRecord, VisionError>) -> Result<bool, E>,
     ) -> Result<u64, E>
     where
         R: FnMut(&mut [u8]) -> Result<bool, E> + Send + 'static,
@@ -688,7 +688,7 @@ impl FramePool {
     pub fn run_indexed<R, E>(
         &mut self,
         read: R,
-        emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+        emit: impl FnMut(u64, Result<FrameRecord, VisionError>) -> Result<bool, E>,
     ) -> Result<u64, E>
     where
         R: Fn(u64, &mut [u8]) -> Result<bool, E> + Send + Sync + 'static,
@@ -709,7 +709,7 @@ impl FramePool {
     fn run_shared<S, E>(
         &mut self,
         reading: Arc<S>,
-        mut emit: impl FnMut(u64, Result<Observation, VisionError>) -> Result<bool, E>,
+        mut emit: impl FnMut(u64, Result<FrameRecord, VisionError>) -> Result<bool, E>,
     ) -> Result<u64, E>
     where
         S: Source<E> + 'static,
@@ -780,15 +780,15 @@ impl FramePool {
         }
     }
 
-    fn observation(&self, r: FrameResult) -> Observation {
+    fn observation(&self, r: FrameResult) -> FrameRecord {
         observation(self.principal, r)
     }
 }
 
 /// The observation of a frame result, with the features about `principal`.
-fn observation(principal: (f64, f64), r: FrameResult) -> Observation {
+fn observation(principal: (f64, f64), r: FrameResult) -> FrameRecord {
     let features = ThesisFeatures::from_raw(&r.moments, principal.0, principal.1);
-    Observation {
+    FrameRecord {
         sum: r.sum,
         threshold: r.threshold,
         moments: r.moments,
@@ -1026,7 +1026,7 @@ mod tests {
         let emitted = Arc::new(AtomicU64::new(0));
         let slots = 2 * pool.threads() as u64;
         let mut seen = Vec::new();
-        let emit = |i, obs: Result<Observation, VisionError>| {
+        let emit = |i, obs: Result<FrameRecord, VisionError>| {
             if Some(i) == emit_fails_at {
                 return Err(format!("emit error at {i}"));
             }

@@ -7,7 +7,7 @@ use image::GrayImage;
 
 /// What one frame gives: the front end's outputs and the thesis' features (eq. 3.5, 3.6).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
+pub struct FrameRecord {
     /// Sum of the input pixels (`S` of eq. 2.7).
     pub sum: u64,
     /// Otsu's threshold on the enhanced frame.
@@ -18,7 +18,7 @@ pub struct Observation {
     pub features: Result<ThesisFeatures, FeatureError>,
 }
 
-/// Turns `width x height` frames into [`Observation`]s with any [`FeatureExtractor`].
+/// Turns `width x height` frames into [`FrameRecord`]s with any [`FeatureExtractor`].
 ///
 /// The principal point defaults to the image centre `((W-1)/2, (H-1)/2)` (docs/reference.md 1).
 /// Write a frame into [`FrameProcessor::frame_mut`] and call [`FrameProcessor::process`]: with
@@ -96,10 +96,10 @@ impl FrameProcessor {
     }
 
     /// Processes the frame buffer.
-    pub fn process(&mut self) -> Result<Observation, VisionError> {
+    pub fn process(&mut self) -> Result<FrameRecord, VisionError> {
         let r = self.extractor.extract(&self.frame)?;
         let features = ThesisFeatures::from_raw(&r.moments, self.principal.0, self.principal.1);
-        Ok(Observation {
+        Ok(FrameRecord {
             sum: r.sum,
             threshold: r.threshold,
             moments: r.moments,
@@ -108,7 +108,7 @@ impl FrameProcessor {
     }
 
     /// Copies `pixels` (row-major, `width * height` bytes) into the frame buffer and processes it.
-    pub fn process_pixels(&mut self, pixels: &[u8]) -> Result<Observation, VisionError> {
+    pub fn process_pixels(&mut self, pixels: &[u8]) -> Result<FrameRecord, VisionError> {
         let (width, height) = self.frame.dimensions();
         if pixels.len() != self.frame.len() {
             return Err(VisionError::SizeMismatch {

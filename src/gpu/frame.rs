@@ -6,7 +6,7 @@
 //! row `z` of each dispatch. Sizes and workgroup counts are computed here only, never 0.
 
 use super::{
-    GpuContext, GpuError, Params,
+    GpuContext, GpuError, GpuParams,
     morph::{Buf, Plans},
     params::{RESULT_WORDS, TABLE_LEN, WORDS_PER_GROUP},
 };
@@ -113,8 +113,8 @@ impl FrameDims {
     }
 
     /// The shader parameters of this frame size.
-    pub fn params(&self, polarity: Polarity) -> Params {
-        Params {
+    pub fn params(&self, polarity: Polarity) -> GpuParams {
+        GpuParams {
             width: self.width,
             height: self.height,
             stride: self.stride,
@@ -300,10 +300,10 @@ impl BatchSlots {
             .map(|first| {
                 let params = buf(
                     "params",
-                    std::mem::size_of::<Params>() as u64,
+                    std::mem::size_of::<GpuParams>() as u64,
                     U::UNIFORM | U::COPY_DST,
                 );
-                let p = Params {
+                let p = GpuParams {
                     first_frame: first,
                     ..dims.params(vp.polarity)
                 };

@@ -52,4 +52,4 @@ pub use extractor::{
     DEFAULT_BATCH, DeviceBatch, GpuExtractor, StageTime, decode_record, process_cpu_time,
 };
 pub use frame::FrameDims;
-pub use params::{Params, RESULT_WORDS};
+pub use params::{GpuParams, RESULT_WORDS};

@@ -85,8 +85,8 @@ fn check_struct(name: &str, module: &naga::Module, ty_name: &str, fields: &[&str
 fn params_struct_matches_rust() {
     for (name, source) in SHADERS {
         let module = parse(name, source);
-        let size = std::mem::size_of::<gpu::Params>();
-        check_struct(name, &module, "Params", &gpu::Params::FIELDS, size);
+        let size = std::mem::size_of::<gpu::GpuParams>();
+        check_struct(name, &module, "Params", &gpu::GpuParams::FIELDS, size);
     }
 }
 

@@ -7,7 +7,7 @@
 /// Uniform parameters of a frame size, one `u32` each (`struct Params` in `params.wgsl`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Params {
+pub struct GpuParams {
     /// Frame width in pixels.
     pub width: u32,
     /// Frame height in pixels.
@@ -28,7 +28,7 @@ pub struct Params {
     pub first_frame: u32,
 }
 
-impl Params {
+impl GpuParams {
     /// Field names in declaration order, as the shaders spell them.
     pub const FIELDS: [&'static str; 9] = [
         "width",
@@ -171,9 +171,12 @@ mod tests {
     #[test]
     fn params_and_step_are_packed_words() {
         // WGSL lays out u32/i32 members at offsets 0, 4, ... with no padding.
-        assert_eq!(std::mem::size_of::<Params>(), 4 * Params::FIELDS.len());
+        assert_eq!(
+            std::mem::size_of::<GpuParams>(),
+            4 * GpuParams::FIELDS.len()
+        );
         assert_eq!(std::mem::size_of::<Step>(), 4 * 20 + 4 * 32);
-        assert_eq!(std::mem::align_of::<Params>(), 4);
+        assert_eq!(std::mem::align_of::<GpuParams>(), 4);
         assert_eq!(RESULT_WORDS, 116);
     }
 }

@@ -2,7 +2,7 @@
 //! and a title (`chart.rs`), camera frames annotated with what the controller sees
 //! (`frames.rs`, in the colours [`CURRENT`], [`TAUGHT`] and [`CORNER`]), an animated GIF of
 //! the camera view (`animation.rs`) and one self-contained `report.html` per run (`run.rs`,
-//! written by `sim::output::write_run_with` with [`ReportOptions`]) and per study (`html.rs`).
+//! written by `report::output::write_run_with` with [`ReportOptions`]) and per study (`html.rs`).
 //! [`svg_texts`] and [`broken_links`] check what was written: the text a chart shows, the links
 //! of a report that lead nowhere.
 //!
@@ -14,6 +14,7 @@ pub(crate) mod animation;
 pub(crate) mod chart;
 pub(crate) mod frames;
 pub(crate) mod html;
+pub mod output;
 pub(crate) mod run;
 pub(crate) mod thesis;
 

@@ -3,11 +3,9 @@
 //! A [`Scenario`] (TOML, `scenarios/*.toml`) describes the camera, the robot, the target, the
 //! scene's disturbances and the controller. [`render()`] draws what the camera sees at a robot
 //! pose; [`run::simulate`] closes the loop through the vision front end and the control law and
-//! returns everything in memory; `output` (feature `plots`) writes it to disk (summary, log, frames, plots).
+//! returns everything in memory; `ibvs::report::output` (feature `plots`) writes it to disk (summary, log, frames, plots).
 
 mod error;
-#[cfg(feature = "plots")]
-pub mod output;
 pub mod pictures;
 mod pose;
 pub mod render;

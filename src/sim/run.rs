@@ -6,7 +6,7 @@
 //! model, the eq. 3.54 depth estimate), steps the law, turns the camera twist into joint rates by
 //! resolved-rate control and integrates them over `dt`. The loop stops with a [`StopReason`].
 //!
-//! [`simulate`] returns everything in memory; `sim::output` (feature `plots`) writes it.
+//! [`simulate`] returns everything in memory; `report::output` (feature `plots`) writes it.
 
 use super::SimError;
 use super::pictures::Pictures;

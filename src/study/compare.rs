@@ -5,12 +5,15 @@
 use super::StudyError;
 use super::markdown::{Table, sig};
 use super::montecarlo::Outcome;
+use super::plot::plot_error;
 use crate::control::Method;
+use crate::report::chart::{self, Figure, PALETTE, Panel, Style};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// What the point-based and the moment-based methods see in one image.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct View {
+pub struct OcclusionView {
     /// Corners found in the mask, relative to the principal point (px), or why none were.
     pub corners: Result<Vec<[f64; 2]>, String>,
     /// The thesis' moment features `[xg, yg, a, alpha, sx, sy]` (px, px, px, rad, -, -).
@@ -22,9 +25,9 @@ pub trait OcclusionBench: Sync {
     /// The scenario's name.
     fn scenario(&self) -> String;
     /// The view at the taught pose (the occluder is out of the way there).
-    fn desired(&self) -> Result<View, StudyError>;
+    fn desired(&self) -> Result<OcclusionView, StudyError>;
     /// The view at the initial pose, with or without the occluder.
-    fn initial(&self, occluded: bool) -> Result<View, StudyError>;
+    fn initial(&self, occluded: bool) -> Result<OcclusionView, StudyError>;
     /// A full servo run of `method` from the initial pose, with or without the occluder.
     fn run(&self, method: Method, occluded: bool) -> Outcome;
 }
@@ -49,11 +52,11 @@ pub struct CompareReport {
     /// Scenario name.
     pub scenario: String,
     /// `s_d`.
-    pub desired: View,
+    pub desired: OcclusionView,
     /// `s_c1`: the initial view without the occluder.
-    pub regular: View,
+    pub regular: OcclusionView,
     /// `s_c2`: the initial view with the occluder.
-    pub occluded: View,
+    pub occluded: OcclusionView,
     /// `e_1 = s_c1 - s_d` for the corners (matched in order), or why it cannot be formed.
     pub regular_corner_errors: Result<Vec<[f64; 2]>, String>,
     /// `e_2 = s_c2 - s_d` for the corners, or why it cannot be formed (a count mismatch).
@@ -88,7 +91,10 @@ fn moment_errors(current: &[f64; 6], desired: &[f64; 6]) -> [f64; 6] {
 }
 
 /// Corner errors, in the order the corners are given; a different count cannot be matched.
-pub fn corner_errors(current: &View, desired: &View) -> Result<Vec<[f64; 2]>, String> {
+pub fn corner_errors(
+    current: &OcclusionView,
+    desired: &OcclusionView,
+) -> Result<Vec<[f64; 2]>, String> {
     let d = desired
         .corners
         .as_ref()
@@ -231,17 +237,76 @@ pub fn render_markdown(r: &CompareReport) -> String {
     md
 }
 
+/// The plots of an occlusion comparison: `views.{png,svg}`, the corners and centroids of the
+/// taught view and of the initial view without and with the occluder. Returns `(stem,
+/// caption)` of each plot.
+pub fn compare_plots(
+    r: &CompareReport,
+    dir: &Path,
+) -> Result<Vec<(&'static str, String)>, StudyError> {
+    let views = [
+        ("taught view s_d", &r.desired, PALETTE[1]),
+        ("initial view s_c1, no occluder", &r.regular, PALETTE[2]),
+        ("initial view s_c2, occluded", &r.occluded, PALETTE[0]),
+    ];
+    let mut series = Vec::new();
+    for (label, v, c) in views {
+        if let Ok(corners) = &v.corners {
+            let mut pts: Vec<(f64, f64)> = corners.iter().map(|p| (p[0], -p[1])).collect();
+            if let Some(f) = pts.first().copied() {
+                pts.push(f);
+            }
+            series.push(chart::Series::new(
+                &format!("{label}: {} corners", corners.len()),
+                c,
+                Style::LineDots,
+                pts,
+            ));
+        }
+        series.push(chart::Series::new(
+            &format!("{label}: centroid"),
+            c,
+            Style::Crosses,
+            vec![(v.moments[0], -v.moments[1])],
+        ));
+    }
+    let f = Figure {
+        title: format!(
+            "ibvs compare {}: corners and centroids the two methods see",
+            r.scenario
+        ),
+        panels: vec![Panel {
+            x_title: "x from the principal point (px)".into(),
+            y_title: "y from the principal point (px, downwards)".into(),
+            series,
+            y_flipped: true,
+            equal_aspect: true,
+            ..Panel::default()
+        }],
+        columns: 1,
+        width: 1000,
+        row_height: 760,
+    };
+    chart::write_figure(&f, dir, "views").map_err(|e| plot_error(dir, "views", e))?;
+    Ok(vec![(
+        "views",
+        "Corners (joined in contour order) and moment centroids of the taught view and of the \
+         initial view without and with the occluder (thesis Table 5-4)."
+            .into(),
+    )])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn a_fifth_corner_cannot_be_matched() {
-        let d = View {
+        let d = OcclusionView {
             corners: Ok(vec![[0.0, 0.0]; 4]),
             moments: [0.0; 6],
         };
-        let c = View {
+        let c = OcclusionView {
             corners: Ok(vec![[1.0, 2.0]; 5]),
             moments: [0.0; 6],
         };
@@ -250,7 +315,7 @@ mod tests {
             e.contains("5 corners") && e.contains("4 were taught"),
             "{e}"
         );
-        let c4 = View {
+        let c4 = OcclusionView {
             corners: Ok(vec![[1.0, 2.0]; 4]),
             moments: [0.0; 6],
         };

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 /// What a study needs to know about a shape's scene to judge a start's visibility.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Scene {
+pub struct StudyScene {
     /// Image width (px).
     pub width: u32,
     /// Image height (px).
@@ -116,7 +116,7 @@ impl Envelope {
     }
 
     /// Draws one candidate start (not yet checked for visibility).
-    pub fn draw(&self, scene: &Scene, rng: &mut ChaCha8Rng) -> Start {
+    pub fn draw(&self, scene: &StudyScene, rng: &mut ChaCha8Rng) -> Start {
         let dt = scene.taught_distance;
         let half_x = 0.5 * f64::from(scene.width) * dt / scene.focal;
         let half_y = 0.5 * f64::from(scene.height) * dt / scene.focal;
@@ -143,7 +143,7 @@ impl Envelope {
     /// random stream, so a trial's start does not depend on the other trials.
     pub fn sample<F>(
         &self,
-        scene: &Scene,
+        scene: &StudyScene,
         seed: u64,
         trial: usize,
         shape: &str,
@@ -234,7 +234,7 @@ impl Start {
 
 /// Projects the target outline through the true camera at `camera_in_target`.
 pub fn project_outline(
-    scene: &Scene,
+    scene: &StudyScene,
     camera_in_target: &Isometry3<f64>,
 ) -> Result<Vec<[f64; 2]>, String> {
     let inv = camera_in_target.inverse();
@@ -304,7 +304,10 @@ pub fn clip_to_box(p: &[[f64; 2]], x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<[f
 
 /// Fraction of the target's image area that lies inside the image (pixel centres span
 /// `0..W-1`, so the image covers `[-0.5, W-0.5] x [-0.5, H-0.5]`).
-pub fn visible_fraction(scene: &Scene, camera_in_target: &Isometry3<f64>) -> Result<f64, String> {
+pub fn visible_fraction(
+    scene: &StudyScene,
+    camera_in_target: &Isometry3<f64>,
+) -> Result<f64, String> {
     let img = project_outline(scene, camera_in_target)?;
     let full = polygon_area(&img).abs();
     if !(full.is_finite() && full > 0.0) {
@@ -319,8 +322,8 @@ pub fn visible_fraction(scene: &Scene, camera_in_target: &Isometry3<f64>) -> Res
 mod tests {
     use super::*;
 
-    fn scene() -> Scene {
-        Scene {
+    fn scene() -> StudyScene {
+        StudyScene {
             width: 640,
             height: 480,
             focal: 1000.0,

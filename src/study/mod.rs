@@ -16,7 +16,7 @@ pub mod sensitivity;
 pub mod simulated;
 mod statistics;
 
-pub use envelope::{Envelope, Scene, Start};
+pub use envelope::{Envelope, Start, StudyScene};
 pub use error::StudyError;
 pub use montecarlo::{
     Category, MethodShapeSummary, Outcome, StudyConfig, StudyReport, TrialRunner,

@@ -1,7 +1,7 @@
 //! The Monte-Carlo comparison of methods: the same sampled starts under every method, run in
 //! parallel, aggregated per method and shape.
 
-use super::envelope::{Envelope, Scene, Start};
+use super::envelope::{Envelope, Start, StudyScene};
 use super::markdown::{Table, sig};
 use super::statistics::Quantiles;
 use super::{OutputDir, StudyError, plot};
@@ -82,7 +82,7 @@ pub struct Outcome {
 /// same arguments give the same outcome, whatever thread runs them.
 pub trait TrialRunner: Sync {
     /// The scene of a shape (true camera, target outline, taught distance).
-    fn scene(&self, shape: &str) -> Result<Scene, StudyError>;
+    fn scene(&self, shape: &str) -> Result<StudyScene, StudyError>;
     /// Whether a start can be set up (e.g. reached by inverse kinematics); returns the numbers
     /// the runner needs to set it up again (e.g. joint angles), or why it cannot.
     fn admit(&self, shape: &str, start: &Start) -> Result<Vec<f64>, String>;
@@ -765,8 +765,8 @@ mod tests {
     /// A deterministic stand-in for the simulator: converges when the tilt is small.
     struct Toy;
     impl TrialRunner for Toy {
-        fn scene(&self, _shape: &str) -> Result<Scene, StudyError> {
-            Ok(Scene {
+        fn scene(&self, _shape: &str) -> Result<StudyScene, StudyError> {
+            Ok(StudyScene {
                 width: 320,
                 height: 240,
                 focal: 500.0,

@@ -22,7 +22,7 @@ fn rgb(c: (u8, u8, u8)) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-fn plot_error(dir: &Path, stem: &str, e: impl ToString) -> StudyError {
+pub(super) fn plot_error(dir: &Path, stem: &str, e: impl ToString) -> StudyError {
     StudyError::Plot {
         path: dir.join(format!("{stem}.png")),
         reason: e.to_string(),
@@ -124,148 +124,6 @@ pub fn cdf(
         .map_err(|e| plot_error(dir, stem, e))
 }
 
-/// The plots of an occlusion comparison: `views.{png,svg}`, the corners and centroids of the
-/// taught view and of the initial view without and with the occluder. Returns `(stem,
-/// caption)` of each plot.
-pub fn compare_plots(
-    r: &super::compare::CompareReport,
-    dir: &Path,
-) -> Result<Vec<(&'static str, String)>, StudyError> {
-    use crate::report::chart::PALETTE;
-    let views = [
-        ("taught view s_d", &r.desired, PALETTE[1]),
-        ("initial view s_c1, no occluder", &r.regular, PALETTE[2]),
-        ("initial view s_c2, occluded", &r.occluded, PALETTE[0]),
-    ];
-    let mut series = Vec::new();
-    for (label, v, c) in views {
-        if let Ok(corners) = &v.corners {
-            let mut pts: Vec<(f64, f64)> = corners.iter().map(|p| (p[0], -p[1])).collect();
-            if let Some(f) = pts.first().copied() {
-                pts.push(f);
-            }
-            series.push(chart::Series::new(
-                &format!("{label}: {} corners", corners.len()),
-                c,
-                Style::LineDots,
-                pts,
-            ));
-        }
-        series.push(chart::Series::new(
-            &format!("{label}: centroid"),
-            c,
-            Style::Crosses,
-            vec![(v.moments[0], -v.moments[1])],
-        ));
-    }
-    let f = Figure {
-        title: format!(
-            "ibvs compare {}: corners and centroids the two methods see",
-            r.scenario
-        ),
-        panels: vec![Panel {
-            x_title: "x from the principal point (px)".into(),
-            y_title: "y from the principal point (px, downwards)".into(),
-            series,
-            y_flipped: true,
-            equal_aspect: true,
-            ..Panel::default()
-        }],
-        columns: 1,
-        width: 1000,
-        row_height: 760,
-    };
-    chart::write_figure(&f, dir, "views").map_err(|e| plot_error(dir, "views", e))?;
-    Ok(vec![(
-        "views",
-        "Corners (joined in contour order) and moment centroids of the taught view and of the \
-         initial view without and with the occluder (thesis Table 5-4)."
-            .into(),
-    )])
-}
-
-/// The plots of the tilt sensitivity (thesis Table 3-1): `sensitivity_s` (errors of `sx, sy`)
-/// and `sensitivity_p` (errors of `Px, Py`) against the rotation angle about x and about y,
-/// ours as lines, the thesis' as crosses. Returns `(stem, caption)` of each plot.
-pub fn sensitivity_plots(
-    r: &super::sensitivity::SensitivityReport,
-    dir: &Path,
-) -> Result<Vec<(&'static str, String)>, StudyError> {
-    use super::sensitivity::{Axis, Features4};
-    use crate::report::chart::PALETTE;
-    type Pick = fn(&Features4) -> f64;
-    type Set<'a> = (&'static str, &'a str, [(&'a str, Pick); 2]);
-    let sets: [Set<'_>; 2] = [
-        (
-            "sensitivity_s",
-            "thesis features sx, sy",
-            [("sx", |f| f.sx), ("sy", |f| f.sy)],
-        ),
-        (
-            "sensitivity_p",
-            "Chaumette's Px, Py",
-            [("Px", |f| f.px), ("Py", |f| f.py)],
-        ),
-    ];
-    let mut out = Vec::new();
-    for (stem, what, feats) in sets {
-        let panels = [(Axis::X, "x"), (Axis::Y, "y")]
-            .iter()
-            .map(|&(axis, name)| {
-                let mut rows: Vec<_> = r
-                    .rows
-                    .iter()
-                    .filter(|row| row.axis == axis || row.axis == Axis::None)
-                    .collect();
-                rows.sort_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
-                let mut series = Vec::new();
-                for (k, (f, pick)) in feats.iter().enumerate() {
-                    let c = PALETTE[2 * k];
-                    series.push(chart::Series::new(
-                        &format!("e_{f} (ours)"),
-                        c,
-                        Style::LineDots,
-                        rows.iter()
-                            .map(|row| (row.angle_deg, pick(&row.errors)))
-                            .collect(),
-                    ));
-                    series.push(chart::Series::new(
-                        &format!("e_{f} (thesis Table 3-1)"),
-                        c,
-                        Style::Crosses,
-                        rows.iter()
-                            .filter_map(|row| row.thesis_errors.map(|t| (row.angle_deg, pick(&t))))
-                            .collect(),
-                    ));
-                }
-                Panel {
-                    x_title: format!("rotation about the camera's {name} axis (deg)"),
-                    y_title: "error against the fronto-parallel view (unitless)".into(),
-                    series,
-                    zero_line: true,
-                    ..Panel::default()
-                }
-            })
-            .collect();
-        let f = Figure {
-            title: format!("ibvs sensitivity: errors of {what} under tilt"),
-            panels,
-            columns: 2,
-            width: 1400,
-            row_height: 560,
-        };
-        chart::write_figure(&f, dir, stem).map_err(|e| plot_error(dir, stem, e))?;
-        out.push((
-            stem,
-            format!(
-                "Errors of {what} against the rotation angle, ours (lines) beside the thesis' \
-                 Table 3-1 (crosses); left about x, right about y."
-            ),
-        ));
-    }
-    Ok(out)
-}
-
 /// Writes `report.html` into `dir`: the Markdown report `md` as a page, then `plots`.
 pub fn write_html(
     dir: &Path,
@@ -364,7 +222,7 @@ mod tests {
     fn sensitivity_plots_show_ours_beside_the_thesis() {
         let r = crate::study::sensitivity::measure(&Default::default(), "cmd").unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let plots = sensitivity_plots(&r, dir.path()).unwrap();
+        let plots = crate::study::sensitivity::sensitivity_plots(&r, dir.path()).unwrap();
         assert_eq!(plots.len(), 2);
         let axes = [
             "rotation about the camera's x axis (deg)",
@@ -391,8 +249,8 @@ mod tests {
 
     #[test]
     fn the_comparison_plot_names_each_view() {
-        use crate::study::compare::{CompareReport, View};
-        let view = |dx: f64, n: usize| View {
+        use crate::study::compare::{CompareReport, OcclusionView};
+        let view = |dx: f64, n: usize| OcclusionView {
             corners: Ok((0..n)
                 .map(|k| {
                     let a = k as f64 * std::f64::consts::TAU / n as f64;
@@ -406,7 +264,7 @@ mod tests {
             scenario: "occlusion".into(),
             desired: view(0.0, 4),
             regular: view(-200.0, 4),
-            occluded: View {
+            occluded: OcclusionView {
                 corners: Err("no mask".into()),
                 ..view(-190.0, 5)
             },
@@ -417,7 +275,7 @@ mod tests {
             runs: vec![],
         };
         let dir = tempfile::tempdir().unwrap();
-        compare_plots(&r, dir.path()).unwrap();
+        crate::study::compare::compare_plots(&r, dir.path()).unwrap();
         assert_labelled(
             dir.path(),
             "views",

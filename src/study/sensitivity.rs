@@ -10,11 +10,14 @@
 
 use super::StudyError;
 use super::markdown::{Table, sig};
+use super::plot::plot_error;
 use crate::features::ThesisFeatures;
+use crate::report::chart::{self, Figure, PALETTE, Panel, Style};
 use crate::vision::{CentralMoments, Params, RawMoments, preprocess};
 use image::{GrayImage, Luma};
 use nalgebra::{Point3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The rotation axis of a row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -468,6 +471,86 @@ pub fn render_markdown(r: &SensitivityReport) -> String {
     md += "\nThe thesis' 0 deg row gives e_Px = 0.15; against the fronto-parallel view its error is 0 \
            by definition, so that entry is not comparable.\n";
     md
+}
+
+/// The plots of the tilt sensitivity (thesis Table 3-1): `sensitivity_s` (errors of `sx, sy`)
+/// and `sensitivity_p` (errors of `Px, Py`) against the rotation angle about x and about y,
+/// ours as lines, the thesis' as crosses. Returns `(stem, caption)` of each plot.
+pub fn sensitivity_plots(
+    r: &SensitivityReport,
+    dir: &Path,
+) -> Result<Vec<(&'static str, String)>, StudyError> {
+    type Pick = fn(&Features4) -> f64;
+    type Set<'a> = (&'static str, &'a str, [(&'a str, Pick); 2]);
+    let sets: [Set<'_>; 2] = [
+        (
+            "sensitivity_s",
+            "thesis features sx, sy",
+            [("sx", |f| f.sx), ("sy", |f| f.sy)],
+        ),
+        (
+            "sensitivity_p",
+            "Chaumette's Px, Py",
+            [("Px", |f| f.px), ("Py", |f| f.py)],
+        ),
+    ];
+    let mut out = Vec::new();
+    for (stem, what, feats) in sets {
+        let panels = [(Axis::X, "x"), (Axis::Y, "y")]
+            .iter()
+            .map(|&(axis, name)| {
+                let mut rows: Vec<_> = r
+                    .rows
+                    .iter()
+                    .filter(|row| row.axis == axis || row.axis == Axis::None)
+                    .collect();
+                rows.sort_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+                let mut series = Vec::new();
+                for (k, (f, pick)) in feats.iter().enumerate() {
+                    let c = PALETTE[2 * k];
+                    series.push(chart::Series::new(
+                        &format!("e_{f} (ours)"),
+                        c,
+                        Style::LineDots,
+                        rows.iter()
+                            .map(|row| (row.angle_deg, pick(&row.errors)))
+                            .collect(),
+                    ));
+                    series.push(chart::Series::new(
+                        &format!("e_{f} (thesis Table 3-1)"),
+                        c,
+                        Style::Crosses,
+                        rows.iter()
+                            .filter_map(|row| row.thesis_errors.map(|t| (row.angle_deg, pick(&t))))
+                            .collect(),
+                    ));
+                }
+                Panel {
+                    x_title: format!("rotation about the camera's {name} axis (deg)"),
+                    y_title: "error against the fronto-parallel view (unitless)".into(),
+                    series,
+                    zero_line: true,
+                    ..Panel::default()
+                }
+            })
+            .collect();
+        let f = Figure {
+            title: format!("ibvs sensitivity: errors of {what} under tilt"),
+            panels,
+            columns: 2,
+            width: 1400,
+            row_height: 560,
+        };
+        chart::write_figure(&f, dir, stem).map_err(|e| plot_error(dir, stem, e))?;
+        out.push((
+            stem,
+            format!(
+                "Errors of {what} against the rotation angle, ours (lines) beside the thesis' \
+                 Table 3-1 (crosses); left about x, right about y."
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

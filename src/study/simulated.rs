@@ -2,8 +2,8 @@
 //! built-in scenario of each shape, [`SimOcclusion`] is the occlusion comparison's bench.
 
 use super::StudyError;
-use super::compare::{OcclusionBench, View};
-use super::envelope::{Scene, Start};
+use super::compare::{OcclusionBench, OcclusionView};
+use super::envelope::{Start, StudyScene};
 use super::montecarlo::{Category, Outcome, TrialRunner};
 use crate::backend::{self, BackendKind};
 use crate::control::{ControlError, Method};
@@ -241,7 +241,7 @@ impl SimRunner {
 }
 
 impl TrialRunner for SimRunner {
-    fn scene(&self, shape: &str) -> Result<Scene, StudyError> {
+    fn scene(&self, shape: &str) -> Result<StudyScene, StudyError> {
         let p = self.get(shape)?;
         let (u0, v0) = p.sc.camera.principal();
         let outline = crate::sim::target::outline(&p.sc.target.shape)
@@ -249,7 +249,7 @@ impl TrialRunner for SimRunner {
             .map(|q| [q.x, q.y])
             .collect();
         let t = p.sc.taught.position;
-        Ok(Scene {
+        Ok(StudyScene {
             width: p.sc.camera.width,
             height: p.sc.camera.height,
             focal: p.sc.camera.focal,
@@ -405,7 +405,7 @@ impl SimOcclusion {
     /// occluder): the corners the scenario's point law records when taught on the frame the
     /// simulator renders there (its rule for a view it has not seen: the fewest-corner polygon
     /// that explains the contour).
-    fn views(&self, occluded: bool) -> Result<(View, View), StudyError> {
+    fn views(&self, occluded: bool) -> Result<(OcclusionView, OcclusionView), StudyError> {
         let sc = self.variant(Method::Points, occluded);
         let name = sc.name.clone();
         let chain = sc.chain().map_err(|e| sim_error(&name, e))?;
@@ -443,14 +443,14 @@ impl SimOcclusion {
 
 /// The occlusion table's view of what the servo saw: the thesis features and the point law's
 /// corners relative to the principal point (or why it had none).
-fn view_of(seen: &Seen, u0: f64, v0: f64) -> Result<View, StudyError> {
+fn view_of(seen: &Seen, u0: f64, v0: f64) -> Result<OcclusionView, StudyError> {
     let f = crate::features::ThesisFeatures::from_raw(&seen.moments, u0, v0)
         .map_err(|e| sim_error("features", e))?;
     let corners = match &seen.corners {
         Some(c) if !c.is_empty() => Ok(c.iter().map(|&(u, v)| [u - u0, v - v0]).collect()),
         _ => Err("no corners found".to_string()),
     };
-    Ok(View {
+    Ok(OcclusionView {
         corners,
         moments: f.to_array(),
     })
@@ -461,11 +461,11 @@ impl OcclusionBench for SimOcclusion {
         self.sc.name.clone()
     }
 
-    fn desired(&self) -> Result<View, StudyError> {
+    fn desired(&self) -> Result<OcclusionView, StudyError> {
         Ok(self.views(true)?.0)
     }
 
-    fn initial(&self, occluded: bool) -> Result<View, StudyError> {
+    fn initial(&self, occluded: bool) -> Result<OcclusionView, StudyError> {
         Ok(self.views(occluded)?.1)
     }
 

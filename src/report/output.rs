@@ -8,10 +8,10 @@
 //! check the destination before simulating, prepare it first with [`prepare`] and finish with
 //! [`write_prepared`]. The layout is documented in `docs/simulation.md`.
 
-use super::SimError;
-use super::run::{LogRow, RunResult};
 use crate::outdir::Staging;
 use crate::report;
+use crate::sim::SimError;
+use crate::sim::run::{LogRow, RunResult};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
