@@ -1,6 +1,6 @@
 //! Dispatches `shaders/gain.wgsl`: pixel sum, gain table and gain of eq. 2.7.
 
-use super::{FrameDims, GpuContext, frame::Dispatch};
+use super::{FrameDims, GpuContext, dispatch::Dispatch};
 #[cfg(test)]
 use super::{GpuError, params::RESULT_WORDS};
 #[cfg(test)]

@@ -2,7 +2,7 @@
 
 use super::{
     FrameDims, GpuContext,
-    frame::{Dispatch, Kernel},
+    dispatch::{Dispatch, Kernel},
 };
 
 /// WGSL source (with `shaders/params.wgsl` prepended).

@@ -28,6 +28,7 @@ macro_rules! shader_source {
 
 pub(crate) mod binarize;
 pub(crate) mod context;
+mod dispatch;
 pub(crate) mod error;
 pub(crate) mod extractor;
 pub(crate) mod frame;

@@ -9,7 +9,7 @@
 
 use super::{
     FrameDims, GpuContext,
-    frame::{Dispatch, Kernel},
+    dispatch::{Dispatch, Kernel},
     params::{MOMENT_COUNT, RESULT_MOMENTS, WIDE_WORDS},
     wide::to_u128,
 };

@@ -663,7 +663,7 @@ impl Morph {
         label: &'static str,
         frame: u32,
         buffer: &Resolve<'_>,
-    ) -> Vec<super::frame::Dispatch> {
+    ) -> Vec<super::dispatch::Dispatch> {
         use wgpu::util::DeviceExt;
         program
             .ops
@@ -711,7 +711,7 @@ impl Morph {
                         ],
                     ),
                 };
-                super::frame::Dispatch {
+                super::dispatch::Dispatch {
                     label,
                     pipeline: pipeline.clone(),
                     bind_group: ctx.bind(pipeline, &entries),

@@ -3,7 +3,7 @@
 
 #[cfg(test)]
 use super::wide::{gt8, mul6x2, mul32};
-use super::{GpuContext, frame::Dispatch};
+use super::{GpuContext, dispatch::Dispatch};
 
 /// WGSL source (with `shaders/params.wgsl` and `shaders/wide.wgsl` prepended).
 pub const SOURCE: &str = concat!(
