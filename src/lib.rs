@@ -18,6 +18,7 @@ pub mod backend;
 pub mod control;
 pub mod fast;
 pub mod features;
+pub mod files;
 pub mod frames;
 #[cfg(feature = "gpu")]
 pub mod gpu;

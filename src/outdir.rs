@@ -16,10 +16,17 @@
 //! - A destination that appeared, filled or changed while the files were written is left as it
 //!   is, and the finished output is kept beside it under a visible name
 //!   (`NAME.unpublished-PID-XXXXXX`) that the error reports.
-//! - Temporary folders are named `.NAME.ibvs-tmp-PID-XXXXXX`, beside the destination. A process
-//!   killed while writing leaves its folder behind; the next [`Staging::prepare`] for the same
-//!   destination removes every such folder whose process no longer runs, and reports it in
-//!   [`Staging::removed_stale`]. A folder whose process still runs is left alone.
+//! - A previous output is replaced only if the folder swapped out is the very folder the check
+//!   found: the same inode and the same marker (each marker holds a random `id`), so an output
+//!   published by a concurrent writer meanwhile is never deleted: it is swapped back and this
+//!   writer's output is kept aside.
+//! - Temporary folders are named `.SHORT.ibvs-tmp-HASH-PID-XXXXXX`, beside the destination
+//!   (`SHORT` is the start of its name, `HASH` a hash of the whole name, so the name stays short
+//!   however long the destination's is). A process killed while writing leaves its folder
+//!   behind; the next [`Staging::prepare`] for the same destination removes every such folder
+//!   whose process no longer runs, and reports it in [`Staging::removed_stale`]. A folder whose
+//!   process still runs is left alone. A temporary folder whose parent folder was moved away
+//!   meanwhile is found through the parent folder held open, and removed there.
 //!
 //! Elsewhere than Linux the publication is weaker (a plain `rename`, which may replace an empty
 //! folder that appeared meanwhile; a previous output is first moved aside, so the destination is
@@ -34,8 +41,17 @@ use thiserror::Error;
 /// The marker file written into every output folder: JSON naming the command and the files.
 pub const MARKER: &str = ".ibvs-output";
 
-/// What marks a temporary folder, between the destination's name and the process id.
+/// What marks a temporary folder, between the destination's short name and its hash.
 const TMP_TAG: &str = ".ibvs-tmp-";
+
+/// The most bytes of the destination's name a temporary folder's name starts with.
+const SHORT_NAME: usize = 32;
+
+/// The longest file name most file systems take (`NAME_MAX`).
+const NAME_MAX: usize = 255;
+
+/// The largest marker file read: a list of a million files is about 40 MB.
+const MAX_MARKER_BYTES: u64 = 64 << 20;
 
 /// Why an output folder cannot be prepared or published. The destination is never changed by
 /// a refusal.
@@ -104,12 +120,44 @@ impl OutDirError {
     }
 }
 
+/// Which folder the check found as a previous output: its inode and its marker's text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Identity {
+    dev: u64,
+    ino: u64,
+    marker: String,
+}
+
+impl Identity {
+    fn of(meta: &std::fs::Metadata, marker: String) -> Self {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            Self {
+                dev: meta.dev(),
+                ino: meta.ino(),
+                marker,
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = meta;
+            Self {
+                dev: 0,
+                ino: 0,
+                marker,
+            }
+        }
+    }
+}
+
 /// What the destination held when it was checked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 enum Found {
     Absent,
     Empty,
-    Previous,
+    /// A previous output of the command, with the identity it had.
+    Previous(Identity),
 }
 
 /// An output folder being written: check with [`Staging::prepare`], write into
@@ -122,6 +170,8 @@ pub struct Staging {
     command: String,
     found: Found,
     removed_stale: Vec<PathBuf>,
+    /// The folder holding `tmp`, held open so that `tmp` is found again if it is moved.
+    parent_dir: Option<std::fs::File>,
     done: bool,
 }
 
@@ -130,8 +180,14 @@ impl Staging {
     /// the temporary folder beside it (creating missing parent folders). `dest` must be absent,
     /// an empty folder, or with `overwrite` a previous output of the same command. Stale
     /// temporary folders of `dest` left by processes that no longer run are removed first.
+    ///
+    /// `dest` is normalised first: `X/sd/.` and `X/sd/` name the folder `X/sd`.
     pub fn prepare(dest: &Path, command: &str, overwrite: bool) -> Result<Self, OutDirError> {
         let shown = dest.display().to_string();
+        // `X/sd/.` is `X/sd`: renaming onto a path that ends in `.` fails, so it is normalised
+        // here, before any work, rather than refused after it.
+        let dest: PathBuf = dest.components().collect();
+        let dest = dest.as_path();
         let name = dest
             .file_name()
             .filter(|_| !dest.ends_with(".."))
@@ -140,14 +196,16 @@ impl Staging {
             })?
             .to_string_lossy()
             .into_owned();
-        let found = check(dest, command, overwrite)?;
+        let found = check(dest, &shown, command, overwrite)?;
         let parent = parent_of(dest);
         std::fs::create_dir_all(&parent)
             .map_err(OutDirError::io("creating the parent folder", &parent))?;
         let removed_stale = remove_stale(&parent, &name)?;
+        let parent_dir = std::fs::File::open(&parent).ok();
         let pid = std::process::id();
+        let tmp_prefix = tmp_prefix(&name);
         let tmp = loop {
-            let candidate = parent.join(format!(".{name}{TMP_TAG}{pid}-{}", suffix()));
+            let candidate = parent.join(format!("{tmp_prefix}{pid}-{}", suffix()));
             match std::fs::create_dir(&candidate) {
                 Ok(()) => break candidate,
                 Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
@@ -162,6 +220,7 @@ impl Staging {
             command: command.to_string(),
             found,
             removed_stale,
+            parent_dir,
             done: false,
         })
     }
@@ -198,7 +257,7 @@ impl Staging {
             Found::Absent => rename_noreplace(&self.tmp, &self.dest),
             // rename(2) replaces an empty folder and fails once it holds anything.
             Found::Empty => std::fs::rename(&self.tmp, &self.dest),
-            Found::Previous => return self.replace_previous(),
+            Found::Previous(_) => return self.replace_previous(),
         };
         self.settle(outcome)
     }
@@ -236,8 +295,9 @@ impl Staging {
                 )(e));
             }
         }
-        // `tmp` now holds what was at the destination.
-        if previous_output(&self.tmp, &self.command).is_ok() {
+        // `tmp` now holds what was at the destination: deleted only if it is the very folder
+        // the check found (another writer's output published meanwhile is not).
+        if self.is_what_was_found(&self.tmp) {
             self.done = true;
             std::fs::remove_dir_all(&self.tmp).map_err(OutDirError::io(
                 "removing the previous output, now at",
@@ -278,7 +338,7 @@ impl Staging {
                 )(e));
             }
         }
-        if aside.exists() && previous_output(&aside, &self.command).is_err() {
+        if aside.exists() && !self.is_what_was_found(&aside) {
             let _ = std::fs::rename(&aside, &self.dest);
             return Err(self.keep_aside());
         }
@@ -305,6 +365,40 @@ impl Staging {
                 }
             }
         }
+    }
+
+    /// Whether `dir` is the previous output the check found, unchanged: the same folder (inode),
+    /// the same marker, and nothing added that the marker does not list.
+    fn is_what_was_found(&self, dir: &Path) -> bool {
+        let Found::Previous(expected) = &self.found else {
+            return false;
+        };
+        let Ok(meta) = std::fs::symlink_metadata(dir) else {
+            return false;
+        };
+        match previous_output(dir, &self.command) {
+            Ok(marker) => Identity::of(&meta, marker) == *expected,
+            Err(_) => false,
+        }
+    }
+
+    /// Where the temporary folder is now: its path, or where its parent folder was moved to
+    /// (found through the parent folder held open; Linux).
+    fn tmp_now(&self) -> Option<PathBuf> {
+        if std::fs::symlink_metadata(&self.tmp).is_ok() {
+            return Some(self.tmp.clone());
+        }
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::fd::AsRawFd;
+            let fd = self.parent_dir.as_ref()?.as_raw_fd();
+            let parent = std::fs::read_link(format!("/proc/self/fd/{fd}")).ok()?;
+            let moved = parent.join(self.tmp.file_name()?);
+            if std::fs::symlink_metadata(&moved).is_ok_and(|m| m.is_dir()) {
+                return Some(moved);
+            }
+        }
+        None
     }
 
     /// Keeps the finished output under a visible name beside the destination and builds the
@@ -334,15 +428,17 @@ impl Staging {
 
 impl Drop for Staging {
     fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_dir_all(&self.tmp);
+        if !self.done
+            && let Some(tmp) = self.tmp_now()
+        {
+            let _ = std::fs::remove_dir_all(tmp);
         }
     }
 }
 
-/// Checks the destination; see [`Staging::prepare`].
-fn check(dest: &Path, command: &str, overwrite: bool) -> Result<Found, OutDirError> {
-    let shown = dest.display().to_string();
+/// Checks the destination (`shown` as the user gave it); see [`Staging::prepare`].
+fn check(dest: &Path, shown: &str, command: &str, overwrite: bool) -> Result<Found, OutDirError> {
+    let shown = shown.to_string();
     let meta = match std::fs::symlink_metadata(dest) {
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Found::Absent),
         Err(e) => return Err(OutDirError::io("looking at", dest)(e)),
@@ -359,8 +455,8 @@ fn check(dest: &Path, command: &str, overwrite: bool) -> Result<Found, OutDirErr
         return Ok(Found::Empty);
     }
     match previous_output(dest, command) {
-        Ok(()) if overwrite => Ok(Found::Previous),
-        Ok(()) => Err(OutDirError::PreviousOutput {
+        Ok(marker) if overwrite => Ok(Found::Previous(Identity::of(&meta, marker))),
+        Ok(_) => Err(OutDirError::PreviousOutput {
             path: shown,
             command: command.to_string(),
         }),
@@ -373,13 +469,45 @@ fn check(dest: &Path, command: &str, overwrite: bool) -> Result<Found, OutDirErr
 struct Marker {
     command: String,
     files: Vec<String>,
+    /// Random, new for every output: two outputs never have the same marker.
+    #[serde(default)]
+    id: String,
 }
 
-/// `Ok` when `dir` is an output of `ibvs COMMAND` holding nothing its marker does not list;
-/// otherwise why not, as a phrase.
-fn previous_output(dir: &Path, command: &str) -> Result<(), String> {
-    let text = std::fs::read_to_string(dir.join(MARKER))
-        .map_err(|_| format!("is not an output of `ibvs {command}` (no {MARKER} file)"))?;
+/// The marker's text, read only if it is a regular file (a FIFO in its place would block the
+/// read; a device could be read forever) and at most [`MAX_MARKER_BYTES`] of it.
+fn read_marker(dir: &Path, command: &str) -> Result<String, String> {
+    use std::io::Read;
+    let path = dir.join(MARKER);
+    let not_output = |what: String| format!("is not an output of `ibvs {command}` ({what})");
+    match std::fs::symlink_metadata(&path) {
+        Err(_) => return Err(not_output(format!("no {MARKER} file"))),
+        Ok(m) if !m.is_file() => {
+            return Err(not_output(format!(
+                "its {MARKER} is {}, not a file",
+                crate::files::kind_phrase(&m.file_type())
+            )));
+        }
+        Ok(_) => {}
+    }
+    let unreadable = |e: io::Error| not_output(format!("{MARKER} cannot be read: {e}"));
+    let file = crate::files::open_regular(&path).map_err(unreadable)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_MARKER_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(unreadable)?;
+    if bytes.len() as u64 > MAX_MARKER_BYTES {
+        return Err(not_output(format!(
+            "its {MARKER} is larger than {MAX_MARKER_BYTES} bytes"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|_| not_output(format!("unreadable {MARKER}")))
+}
+
+/// The marker's text when `dir` is an output of `ibvs COMMAND` holding nothing its marker does
+/// not list; otherwise why not, as a phrase.
+fn previous_output(dir: &Path, command: &str) -> Result<String, String> {
+    let text = read_marker(dir, command)?;
     let marker: Marker = serde_json::from_str(&text)
         .map_err(|_| format!("is not an output of `ibvs {command}` (unreadable {MARKER})"))?;
     if marker.command != command {
@@ -410,7 +538,7 @@ fn previous_output(dir: &Path, command: &str) -> Result<(), String> {
             first.escape_debug()
         ));
     }
-    Ok(())
+    Ok(text)
 }
 
 /// Every entry under `dir` (files and folders), as `/`-separated relative paths.
@@ -444,6 +572,7 @@ fn write_marker(dir: &Path, command: &str) -> Result<(), OutDirError> {
     let marker = Marker {
         command: command.to_string(),
         files: files.into_iter().filter(|f| f != MARKER).collect(),
+        id: (0..3).map(|_| suffix()).collect(),
     };
     let path = dir.join(MARKER);
     let text = serde_json::to_string_pretty(&marker).unwrap_or_default() + "\n";
@@ -458,11 +587,34 @@ fn parent_of(dest: &Path) -> PathBuf {
     }
 }
 
-/// `dest` with `tail` appended to its name.
+/// The first bytes of `text`, at most `max`, cut at a character boundary.
+fn head(text: &str, max: usize) -> &str {
+    let mut end = text.len().min(max);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    &text[..end]
+}
+
+/// `dest` with `tail` appended to its name, the name cut so that the whole fits a file name.
 fn sibling(dest: &Path, tail: &str) -> PathBuf {
-    let mut name = dest.file_name().unwrap_or_default().to_os_string();
-    name.push(tail);
-    parent_of(dest).join(name)
+    let name = dest.file_name().unwrap_or_default().to_string_lossy();
+    let name = head(&name, NAME_MAX.saturating_sub(tail.len()));
+    parent_of(dest).join(format!("{name}{tail}"))
+}
+
+/// How the names of the temporary folders of destination `name` start, up to the process id:
+/// `.SHORT.ibvs-tmp-HASH-`, at most 52 bytes whatever the length of `name`.
+fn tmp_prefix(name: &str) -> String {
+    // FNV-1a: stable across runs and versions, unlike the standard library's hasher.
+    let hash = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!(
+        ".{}{TMP_TAG}{:08x}-",
+        head(name, SHORT_NAME),
+        (hash ^ (hash >> 32)) as u32
+    )
 }
 
 /// Six random lower-case letters and digits.
@@ -477,7 +629,7 @@ fn suffix() -> String {
 
 /// Removes the temporary folders of `name` in `parent` whose process no longer runs.
 fn remove_stale(parent: &Path, name: &str) -> Result<Vec<PathBuf>, OutDirError> {
-    let prefix = format!(".{name}{TMP_TAG}");
+    let prefix = tmp_prefix(name);
     let mut removed = Vec::new();
     let entries = std::fs::read_dir(parent).map_err(OutDirError::io("reading", parent))?;
     for entry in entries.flatten() {
@@ -759,12 +911,12 @@ mod tests {
         let mut child = std::process::Command::new("true").spawn().unwrap();
         let dead = child.id();
         child.wait().unwrap();
-        let stale = root.path().join(format!(".out{TMP_TAG}{dead}-abcdef"));
+        let stale = root.path().join(format!("{}{dead}-abcdef", tmp_prefix("out")));
         std::fs::create_dir(&stale).unwrap();
         std::fs::write(stale.join("partial"), "x").unwrap();
-        let live = root.path().join(format!(".out{TMP_TAG}1-abcdef"));
+        let live = root.path().join(format!("{}1-abcdef", tmp_prefix("out")));
         std::fs::create_dir(&live).unwrap();
-        let other = root.path().join(format!(".else{TMP_TAG}{dead}-abcdef"));
+        let other = root.path().join(format!("{}{dead}-abcdef", tmp_prefix("else")));
         std::fs::create_dir(&other).unwrap();
         let s = Staging::prepare(&dest, "run", false).unwrap();
         assert_eq!(s.removed_stale(), std::slice::from_ref(&stale));
@@ -772,6 +924,92 @@ mod tests {
         assert!(live.exists(), "pid 1 runs: its folder is left alone");
         assert!(other.exists(), "another destination's folder is left alone");
         drop(s);
+    }
+
+    #[test]
+    fn of_two_overwriters_of_one_previous_output_the_later_never_deletes_the_first() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        staged(&dest, "study", false, "old.txt").publish().unwrap();
+        // Both checked the same previous output; `first` publishes, then `second`.
+        let first = staged(&dest, "study", true, "first.txt");
+        let second = staged(&dest, "study", true, "second.txt");
+        first.publish().unwrap();
+        let e = second.publish().unwrap_err();
+        assert!(matches!(e, OutDirError::Changed { .. }), "{e}");
+        assert_eq!(names(&dest), [MARKER, "first.txt", "sub"], "first's output kept");
+        let kept: Vec<String> = names(root.path())
+            .into_iter()
+            .filter(|n| n.starts_with("out.unpublished-"))
+            .collect();
+        assert_eq!(kept.len(), 1, "{:?}", names(root.path()));
+        assert!(root.path().join(&kept[0]).join("second.txt").is_file());
+        // Another output of the command moved in place meanwhile is not deleted either.
+        let other = root.path().join("other");
+        let third = staged(&dest, "study", true, "third.txt");
+        staged(&other, "study", false, "moved.txt").publish().unwrap();
+        std::fs::remove_dir_all(&dest).unwrap();
+        std::fs::rename(&other, &dest).unwrap();
+        assert!(matches!(third.publish(), Err(OutDirError::Changed { .. })));
+        assert_eq!(names(&dest), [MARKER, "moved.txt", "sub"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_in_place_of_the_marker_is_refused_without_blocking() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        std::fs::create_dir(&dest).unwrap();
+        let marker = dest.join(MARKER);
+        rustix::fs::mkfifoat(rustix::fs::CWD, &marker, rustix::fs::Mode::RUSR).unwrap();
+        let t0 = std::time::Instant::now();
+        for overwrite in [false, true] {
+            let e = Staging::prepare(&dest, "run", overwrite).unwrap_err();
+            assert!(
+                e.to_string().contains("its .ibvs-output is a FIFO (named pipe)"),
+                "{e}"
+            );
+        }
+        assert!(t0.elapsed().as_secs() < 5);
+    }
+
+    #[test]
+    fn a_destination_name_of_255_bytes_and_a_trailing_dot_are_written() {
+        let root = tempfile::tempdir().unwrap();
+        for len in [233, 255] {
+            let dest = root.path().join("n".repeat(len));
+            let s = staged(&dest, "run", false, "a.txt");
+            assert!(s.dir().file_name().unwrap().len() <= 52 + 17, "{:?}", s.dir());
+            s.publish().unwrap();
+            assert!(dest.join("a.txt").is_file());
+            // Kept aside under a name that fits too.
+            let mut s = staged(&dest, "run", true, "b.txt");
+            let e = s
+                .publish_with(&mut || std::fs::write(dest.join("theirs"), "").unwrap())
+                .unwrap_err();
+            assert!(e.to_string().contains("the finished output is in"), "{e}");
+        }
+        let sd = root.path().join("sd");
+        let given = root.path().join("sd/.");
+        staged(&given, "run", false, "a.txt").publish().unwrap();
+        assert!(sd.join("a.txt").is_file());
+        staged(&given, "run", true, "b.txt").publish().unwrap();
+        assert_eq!(names(&sd), [MARKER, "b.txt", "sub"]);
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_temporary_folder_whose_parent_moved_is_removed_there() {
+        let root = tempfile::tempdir().unwrap();
+        let parent = root.path().join("p");
+        let dest = parent.join("out");
+        let s = staged(&dest, "run", false, "a.txt");
+        let moved = root.path().join("moved");
+        std::fs::rename(&parent, &moved).unwrap();
+        // Listing the folder for its marker fails: it is no longer where it was.
+        let e = s.publish().unwrap_err();
+        assert!(matches!(e, OutDirError::Io { .. }), "{e}");
+        assert_eq!(names(&moved), Vec::<String>::new(), "no temporary folder left");
     }
 
     #[test]
