@@ -79,7 +79,7 @@ fn main() -> std::process::ExitCode {
             let _ = writeln!(
                 std::io::stderr(),
                 "error: {}{hint}",
-                cli::escaped(&format!("{e:#}"))
+                cli::escaped(&cli::shortened(&format!("{e:#}")))
             );
             std::process::ExitCode::FAILURE
         }

@@ -27,6 +27,11 @@ fn s(p: &Path) -> &str {
 /// so that a competitor can act while it writes. It stops at the cap: exit 1 even when it
 /// published.
 fn slow_run(out: &Path) -> Child {
+    slow_run_with(out, &[])
+}
+
+/// [`slow_run`] with `extra` arguments.
+fn slow_run_with(out: &Path, extra: &[&str]) -> Child {
     ibvs()
         .args([
             "run",
@@ -39,6 +44,7 @@ fn slow_run(out: &Path) -> Child {
             "--out",
             s(out),
         ])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -154,6 +160,121 @@ fn two_writers_to_one_out_exactly_one_publishes() {
         both_writing,
         "the two runs were not writing at the same time"
     );
+}
+
+#[test]
+fn of_two_overwriters_the_later_refuses_and_keeps_the_first_output() {
+    // Before: A (slow) and B (quick) both replaced the same previous output; B finished first
+    // and said so, then A swapped B's output out and deleted it, and said so too.
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("out");
+    quick_run(&out, &[]);
+    assert!(out.join(".ibvs-output").is_file());
+    let mut a = slow_run_with(&out, &["--overwrite"]);
+    wait_for_temporaries(root.path(), 1, &mut a);
+    let b = quick_run(&out, &["--overwrite"]);
+    assert!(
+        text(&b.stdout).contains("outputs written to"),
+        "{}",
+        text(&b.stderr)
+    );
+    let b_marker = std::fs::read_to_string(out.join(".ibvs-output")).unwrap();
+    let a = a.wait_with_output().unwrap();
+    let err = text(&a.stderr);
+    assert!(
+        !text(&a.stdout).contains("outputs written to"),
+        "A finished after B and must not publish: {err}"
+    );
+    assert!(
+        err.contains("appeared or changed while the output was being written"),
+        "{err}"
+    );
+    assert!(err.contains("the finished output is in"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join(".ibvs-output")).unwrap(),
+        b_marker,
+        "B's output is still in place"
+    );
+    assert!(out.join("summary.json").is_file());
+    let kept: Vec<String> = names(root.path())
+        .into_iter()
+        .filter(|n| n.starts_with("out.unpublished-"))
+        .collect();
+    assert_eq!(kept.len(), 1, "A's output is kept: {:?}", names(root.path()));
+    assert!(root.path().join(&kept[0]).join("summary.json").is_file());
+    assert!(hidden(root.path()).is_empty(), "no temporary folder left");
+}
+
+#[test]
+fn a_fifo_as_the_marker_of_out_is_refused_at_once() {
+    // Before: `run task1 --out D` hung in the destination check (more than 65 s).
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let made = Command::new("mkfifo")
+        .arg(out.join(".ibvs-output"))
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let sample = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sample_frame.png");
+    for args in [
+        vec!["run", "task1", "--out", s(&out)],
+        vec!["preprocess", sample, "--out", s(&out), "--overwrite"],
+    ] {
+        let start = Instant::now();
+        let mut child = ibvs()
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if start.elapsed() > Duration::from_secs(10) {
+                child.kill().unwrap();
+                panic!("{args:?} still runs after 10 s");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let err = text(&child.wait_with_output().unwrap().stderr);
+        assert_eq!(status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("its .ibvs-output is a FIFO (named pipe), not a file"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn an_out_name_of_255_bytes_is_written() {
+    // Before: "File name too long" from the temporary name (the name plus 23 bytes).
+    let root = tempfile::tempdir().unwrap();
+    for len in [233, 255] {
+        let out = root.path().join("o".repeat(len));
+        let r = quick_run(&out, &[]);
+        assert!(
+            text(&r.stdout).contains("outputs written to"),
+            "{len}: {}",
+            text(&r.stderr)
+        );
+        assert!(out.join("summary.json").is_file());
+    }
+}
+
+#[test]
+fn an_out_ending_in_a_dot_is_the_folder_itself() {
+    // Before: `--out X/sd/.` passed the check, ran, then failed "moving the output into place".
+    let root = tempfile::tempdir().unwrap();
+    let given = format!("{}/sd/.", s(root.path()));
+    let r = quick_run(Path::new(&given), &[]);
+    assert!(
+        text(&r.stdout).contains("outputs written to"),
+        "{}",
+        text(&r.stderr)
+    );
+    assert!(root.path().join("sd/summary.json").is_file());
 }
 
 #[test]

@@ -134,10 +134,10 @@ fn bench_sizes_are_checked_before_any_frame_is_made() {
 }
 
 #[test]
-fn features_looks_at_the_format_before_reading_an_endless_file() {
-    // `features /dev/zero` read forever before.
+fn features_refuses_a_device_unread() {
+    // `features /dev/zero` read forever before; then it was read up to the budget.
     let r = quick(&["features", "/dev/zero"]);
-    r.refused_with("/dev/zero: unsupported image format");
+    r.refused_with("/dev/zero: cannot read the file: is a character device, not a regular file");
     assert!(r.secs < 10.0);
 }
 
@@ -153,22 +153,24 @@ fn an_image_file_larger_than_the_budget_is_refused_unread() {
         .refused_with("the file has 8388608 bytes, above the limit of 4194304 bytes");
 }
 
+/// The CRC-32 of a PNG chunk's type and data.
+fn crc(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
 /// A PNG that is only a header announcing `width x height` gray pixels.
 fn png_header(width: u32, height: u32) -> Vec<u8> {
-    fn crc(bytes: &[u8]) -> u32 {
-        let mut c = 0xffff_ffffu32;
-        for &b in bytes {
-            c ^= u32::from(b);
-            for _ in 0..8 {
-                c = if c & 1 != 0 {
-                    0xedb8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-            }
-        }
-        !c
-    }
     let mut ihdr = b"IHDR".to_vec();
     ihdr.extend_from_slice(&width.to_be_bytes());
     ihdr.extend_from_slice(&height.to_be_bytes());
@@ -203,6 +205,127 @@ fn a_frame_above_the_budget_is_refused_from_its_header() {
         .refused_with("a 640x480 frame needs 2764800 bytes here");
     assert_eq!(quick(&["features", SAMPLE]).code, Some(0));
     with_budget("lots", &["features", SAMPLE]).refused_with("IBVS_MEMORY_BUDGET=\"lots\"");
+}
+
+/// A zlib stream that inflates to `n` zero bytes (`n - 1` a multiple of 258), 13 bits per 258
+/// bytes: one fixed-Huffman block of a literal 0 and then matches of length 258, distance 1.
+fn zlib_zeros(n: usize) -> Vec<u8> {
+    assert_eq!((n - 1) % 258, 0);
+    let mut out = vec![0x78, 0x01];
+    let (mut acc, mut bits) = (0u64, 0u32);
+    let mut put = |out: &mut Vec<u8>, value: u64, count: u32| {
+        acc |= value << bits;
+        bits += count;
+        while bits >= 8 {
+            out.push(acc as u8);
+            acc >>= 8;
+            bits -= 8;
+        }
+    };
+    // Huffman codes are sent from their most significant bit: reversed into the LSB-first stream.
+    let code = |c: u64, len: u32| c.reverse_bits() >> (64 - len);
+    put(&mut out, 0b011, 3); // BFINAL = 1, BTYPE = 01 (fixed)
+    put(&mut out, code(0x30, 8), 8); // literal 0
+    for _ in 0..(n - 1) / 258 {
+        put(&mut out, code(0b1100_0101, 8), 8); // length code 285: 258
+        put(&mut out, 0, 5); // distance code 0: 1
+    }
+    put(&mut out, 0, 7); // end of block
+    put(&mut out, 0, 7); // to a byte boundary
+    // Adler-32 of n zeros: a = 1, b = n (mod 65521).
+    let adler = (((n % 65521) as u32) << 16) | 1;
+    out.extend_from_slice(&adler.to_be_bytes());
+    out
+}
+
+/// The sample frame as a PNG with the chunk `kind` holding `data` right after its header.
+fn png_with_chunk(kind: &[u8; 4], data: &[u8]) -> Vec<u8> {
+    let frame = image::open(SAMPLE).unwrap().to_luma8();
+    let mut png = Vec::new();
+    frame
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let mut chunk = (data.len() as u32).to_be_bytes().to_vec();
+    let mut body = kind.to_vec();
+    body.extend_from_slice(data);
+    chunk.extend_from_slice(&body);
+    chunk.extend_from_slice(&crc(&body).to_be_bytes());
+    // After the signature (8 bytes) and IHDR (25 bytes).
+    png.splice(33..33, chunk);
+    png
+}
+
+/// Runs `ibvs args` under `IBVS_MEMORY_BUDGET=budget` and returns its exit status, stderr and
+/// peak resident memory in bytes (from `wait4`).
+#[cfg(target_os = "linux")]
+fn peak_memory(budget: &str, args: &[&str]) -> (Option<i32>, String, u64) {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let err_path = dir.path().join("stderr");
+    let child = Command::new(env!("CARGO_BIN_EXE_ibvs"))
+        .args(args)
+        .env("IBVS_MEMORY_BUDGET", budget)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err_path).unwrap())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: `rusage` is plain data that `wait4` fills in; the child is ours and not waited
+    // for anywhere else.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as i32);
+    let status = std::process::ExitStatus::from_raw(status);
+    let stderr = std::fs::read_to_string(&err_path).unwrap();
+    (status.code(), stderr, usage.ru_maxrss as u64 * 1024)
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn ancillary_png_chunks_stay_within_the_memory_budget() {
+    // A 0.8 MB iCCP chunk inflating to 128 MiB took the whole budget (1 GiB by default:
+    // 1,054,588 KB peak for a 2 GiB profile) before, and the budget was then exceeded.
+    let dir = tempfile::tempdir().unwrap();
+    let budget = 32u64 << 20;
+    let bomb = zlib_zeros(1 + 258 * 520_000);
+    let mut iccp = b"icc\0\0".to_vec();
+    iccp.extend_from_slice(&bomb);
+    let mut ztxt = b"Comment\0\0".to_vec();
+    ztxt.extend_from_slice(&bomb);
+    let mut itxt = b"Comment\0\x01\0en\0\0".to_vec();
+    itxt.extend_from_slice(&bomb);
+    // Chunks stored as they are, as large as the file may be (20 MB of a 32 MiB budget): held
+    // twice by the decoder before (the chunk and its copy).
+    let big = vec![b'x'; 20 << 20];
+    let mut text = b"Comment\0".to_vec();
+    text.extend_from_slice(&big);
+    let mut exif = b"MM\0\x2a".to_vec();
+    exif.extend_from_slice(&big);
+    let cases: [(&[u8; 4], &[u8], bool); 5] = [
+        (b"iCCP", &iccp, true),
+        (b"zTXt", &ztxt, true),
+        (b"iTXt", &itxt, true),
+        (b"tEXt", &text, false),
+        (b"eXIf", &exif, false),
+    ];
+    for (kind, data, decodes) in cases {
+        let name = String::from_utf8_lossy(kind).into_owned();
+        let path = dir.path().join(format!("{name}.png"));
+        std::fs::write(&path, png_with_chunk(kind, data)).unwrap();
+        let (code, stderr, peak) = peak_memory("32M", &["features", path.to_str().unwrap(), "--json"]);
+        assert!(peak < budget, "{name}: peak {peak} bytes, above the budget of {budget}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        if decodes {
+            assert_eq!(code, Some(0), "{name}: {stderr}");
+        } else {
+            assert_eq!(code, Some(1), "{name}: {stderr}");
+            assert!(
+                stderr.contains("its ancillary chunks (text, EXIF, colour profile) need more than the 786432 bytes"),
+                "{name}: {stderr}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -293,7 +416,7 @@ fn a_long_urdf_chain_loads_in_linear_time() {
 fn endless_inputs_stop_at_their_limits() {
     // A scenario file read from /dev/zero never ended before.
     let r = quick(&["scenario", "check", "/dev/zero"]);
-    r.refused_with("larger than the limit of 1048576 bytes");
+    r.refused_with("is a character device, not a regular file");
     // A PGM comment that never ends: the header limit, not the end of the input, stops it.
     let mut data = b"P5\n#".to_vec();
     data.resize(16 << 20, b'x');

@@ -174,6 +174,11 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
     features.insert("thesis".into(), thesis_json(&thesis));
     let camera = camera(args)?;
     let mut interaction = Map::new();
+    // Features far from the image centre come from --principal: errors name it as given.
+    let principal_given = args
+        .principal
+        .map(|(u, v)| format!(" (with --principal {},{})", short(u), short(v)))
+        .unwrap_or_default();
     if let Some((focal, plane)) = camera {
         let set = args.set;
         let normalized = NormalizedMoments::from_pixels(&m.central, u0, v0, focal)
@@ -203,7 +208,7 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
                         .context("--ref-depth")?,
                 };
             let f = TahriFeatures::from_moments(&normalized, &reference)
-                .with_context(|| format!("{name}: Tahri-Chaumette features"))?;
+                .with_context(|| format!("{name}: Tahri-Chaumette features{principal_given}"))?;
             check_finite(
                 "--focal/--ref-area/--ref-depth",
                 "Tahri-Chaumette features",
@@ -212,7 +217,7 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
             features.insert("tahri".into(), tahri_json(&f, &reference));
             if let Some(plane) = plane {
                 let l = TahriFeatures::interaction(&normalized, &reference, &plane)
-                    .with_context(|| format!("{name}: Tahri-Chaumette interaction"))?;
+                    .with_context(|| format!("{name}: Tahri-Chaumette interaction{principal_given}"))?;
                 check_finite(
                     "--focal/--depth/--plane",
                     "Tahri-Chaumette interaction matrix",
@@ -223,7 +228,7 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
         }
         if let (true, Some(plane)) = (set.thesis(), plane) {
             let l = ThesisFeatures::interaction_from_raw(&m.moments, u0, v0, focal, &plane)
-                .with_context(|| format!("{name}: thesis interaction"))?;
+                .with_context(|| format!("{name}: thesis interaction{principal_given}"))?;
             check_finite(
                 "--focal/--depth/--plane",
                 "thesis interaction matrix",

@@ -95,6 +95,45 @@ pub fn escaped(text: &str) -> Cow<'_, str> {
     )
 }
 
+/// The longest word (a run without white space: a path, a name) an error message prints whole;
+/// a longer one is shortened to its start and end around the count of bytes left out.
+pub const MAX_MESSAGE_WORD: usize = 200;
+
+/// `text` with every word longer than [`MAX_MESSAGE_WORD`] bytes shortened to its first 100
+/// and last 60 bytes around `...[N bytes]...`, so that a 4 KB path or a 900 KB name cannot
+/// flood the terminal; the start and the end (the file name) still say which it was.
+pub fn shortened(text: &str) -> Cow<'_, str> {
+    let long = |w: &str| w.len() > MAX_MESSAGE_WORD;
+    if !text.split_whitespace().any(long) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(MAX_MESSAGE_WORD * 4);
+    let mut rest = text;
+    while !rest.is_empty() {
+        let end = rest.find(char::is_whitespace).unwrap_or(rest.len());
+        let (word, tail) = rest.split_at(end);
+        if long(word) {
+            let mut head = 100;
+            while !word.is_char_boundary(head) {
+                head -= 1;
+            }
+            let mut foot = word.len() - 60;
+            while !word.is_char_boundary(foot) {
+                foot += 1;
+            }
+            out.push_str(&word[..head]);
+            out.push_str(&format!("...[{} bytes]...", foot - head));
+            out.push_str(&word[foot..]);
+        } else {
+            out.push_str(word);
+        }
+        let space = tail.len() - tail.trim_start().len();
+        out.push_str(&tail[..space]);
+        rest = &tail[space..];
+    }
+    Cow::Owned(out)
+}
+
 /// [`escaped`] for a path.
 pub fn escaped_path(path: &std::path::Path) -> String {
     escaped(&path.display().to_string()).into_owned()
@@ -113,6 +152,21 @@ pub fn report_removed_stale(removed: &[std::path::PathBuf]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_words_are_shortened_and_short_ones_kept() {
+        assert_eq!(shortened("a b  c"), "a b  c");
+        let path = format!("/tmp/{}/out", "d".repeat(4000));
+        let text = format!("error: {path}: is a file");
+        let short = shortened(&text);
+        assert!(short.len() < 200 + MAX_MESSAGE_WORD, "{short}");
+        assert!(short.starts_with("error: /tmp/ddd"), "{short}");
+        assert!(short.ends_with("ddd/out: is a file"), "{short}");
+        assert!(short.contains("...[3850 bytes]..."), "{short}");
+        // Multi-byte characters are cut at their boundaries.
+        let wide = "é".repeat(300);
+        assert!(shortened(&wide).contains("bytes]"));
+    }
 
     #[test]
     fn control_characters_are_escaped_and_the_rest_kept() {

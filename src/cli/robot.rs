@@ -206,7 +206,8 @@ fn inverse(args: IkArgs) -> anyhow::Result<String> {
     };
     chain.check_joints(&seed)?;
     joints_to_si(&chain, &mut seed, args.degrees);
-    let solution = ik(&chain, &target, &seed, &IkOptions::default())?;
+    let solution = ik(&chain, &target, &seed, &IkOptions::default())
+        .with_context(|| format!("--position {} --rpy {}", args.position, args.rpy))?;
     check_finite(
         "--position/--rpy/--seed",
         "solution",

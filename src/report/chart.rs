@@ -527,29 +527,70 @@ fn figure_size(f: &Figure) -> (u32, u32) {
     (f.width, TITLE_H + rows.max(1) * f.row_height)
 }
 
+/// A chart that could not be drawn or written: the file, and why in one plain phrase (the OS
+/// error of a failed write, "No space left on device (os error 28)").
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}: {reason}", path.display())]
+pub struct ChartError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// Why.
+    pub reason: String,
+}
+
+impl From<ChartError> for String {
+    fn from(e: ChartError) -> String {
+        e.to_string()
+    }
+}
+
+/// Draws into memory with `draw` and writes the bitmap to `png` and the SVG text to `svg`
+/// ourselves: a failed write is then the OS error alone, not the drawing backend's nested
+/// debug text.
+fn write_both(
+    png: &Path,
+    svg: &Path,
+    size: (u32, u32),
+    draw_png: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+    draw_svg: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<(), ChartError> {
+    let fail = |path: &Path| {
+        let path = path.to_path_buf();
+        move |reason: String| ChartError { path, reason }
+    };
+    let mut pixels = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    draw_png(BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area()).map_err(fail(png))?;
+    let image = image::RgbImage::from_raw(size.0, size.1, pixels)
+        .ok_or_else(|| fail(png)("the bitmap has the wrong size".into()))?;
+    image
+        .save_with_format(png, image::ImageFormat::Png)
+        .map_err(|e| match e {
+            image::ImageError::IoError(io) => io.to_string(),
+            other => other.to_string(),
+        })
+        .map_err(fail(png))?;
+    let mut text = String::new();
+    draw_svg(SVGBackend::with_string(&mut text, size).into_drawing_area()).map_err(fail(svg))?;
+    std::fs::write(svg, text).map_err(|e| fail(svg)(e.to_string()))
+}
+
 /// Writes a figure as `stem.png` and `stem.svg` in `dir`; returns the PNG's path.
-pub fn write_figure(f: &Figure, dir: &Path, stem: &str) -> Result<std::path::PathBuf, String> {
+pub fn write_figure(f: &Figure, dir: &Path, stem: &str) -> Result<std::path::PathBuf, ChartError> {
     register_fonts();
     let size = figure_size(f);
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    draw_figure(BitMapBackend::new(&png, size).into_drawing_area(), f)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw_figure(SVGBackend::new(&svg, size).into_drawing_area(), f)
-        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    write_both(&png, &svg, size, |a| draw_figure(a, f), |a| draw_figure(a, f))?;
     Ok(png)
 }
 
 /// Writes a bar chart as `stem.png` and `stem.svg` in `dir`; returns the PNG's path.
-pub fn write_bars(b: &Bars, dir: &Path, stem: &str) -> Result<std::path::PathBuf, String> {
+pub fn write_bars(b: &Bars, dir: &Path, stem: &str) -> Result<std::path::PathBuf, ChartError> {
     register_fonts();
     let size = (900, 560);
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    draw_bars(BitMapBackend::new(&png, size).into_drawing_area(), b)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
-    draw_bars(SVGBackend::new(&svg, size).into_drawing_area(), b)
-        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    write_both(&png, &svg, size, |a| draw_bars(a, b), |a| draw_bars(a, b))?;
     Ok(png)
 }
 

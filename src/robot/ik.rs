@@ -154,6 +154,16 @@ fn solve_from(
     let mut jac = kin.jacobian;
     let mut e = pose_error(target, &kin.pose);
     let mut cost = e.norm_squared();
+    // A target or a chain of 1e308 m: the error overflows and every step would be NaN, which
+    // would then be blamed on a joint value nobody gave.
+    if !cost.is_finite() {
+        return Err(RobotError::NonFinite {
+            what: format!(
+                "{}: the error between the tip pose and the IK target",
+                chain.describe()
+            ),
+        });
+    }
     let mut mu = 1e-3;
     let mut used = 0;
     for _ in 0..options.max_iterations {
@@ -172,6 +182,14 @@ fn solve_from(
         let dq = jac.transpose() * y_dyn;
         let mut trial: Vec<f64> = (0..n).map(|i| q[i] + dq[(i, 0)]).collect();
         chain.clamp_to_limits(&mut trial);
+        if !trial.iter().all(|v| v.is_finite()) {
+            // An overflowing step is a rejected step, not a joint value to refuse.
+            mu *= 10.0;
+            if mu > 1e6 {
+                break;
+            }
+            continue;
+        }
         let trial_kin = chain.fk_with_jacobians(&trial)?;
         let trial_e = pose_error(target, &trial_kin.pose);
         let trial_cost = trial_e.norm_squared();

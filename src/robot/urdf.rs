@@ -36,17 +36,46 @@ fn check_size(xml: &str) -> Result<(), UrdfProblem> {
             MAX_URDF_BYTES,
         ));
     }
+    // XML allows no NUL character anywhere; `urdf-rs` would ignore what follows one.
+    if let Some(at) = xml.bytes().position(|b| b == 0) {
+        return Err(UrdfProblem::Parse(format!(
+            "a NUL byte at byte {at} (XML allows none)"
+        )));
+    }
     let mut reader = quick_xml::Reader::from_str(xml);
     let (mut depth, mut joints, mut links) = (0u64, 0u64, 0u64);
+    // Whether the root element (`<robot>`) has been closed: after it, only comments,
+    // processing instructions and white space may follow.
+    let mut closed = false;
     loop {
+        let at = reader.buffer_position();
         let event = reader
             .read_event()
             .map_err(|e| UrdfProblem::Parse(format!("{e} at byte {}", reader.error_position())))?;
+        let after_root = |what: &str| {
+            UrdfProblem::Parse(format!(
+                "{what} at byte {at}, after the root element ended (one <robot> a file)"
+            ))
+        };
         let (start, name) = match &event {
+            Event::Start(e) | Event::Empty(e) if closed => {
+                return Err(after_root(&format!(
+                    "an element <{}>",
+                    String::from_utf8_lossy(e.name().as_ref()).escape_debug()
+                )));
+            }
+            Event::Text(t) if closed && !t.iter().all(u8::is_ascii_whitespace) => {
+                return Err(after_root("text"));
+            }
+            Event::CData(_) if closed => return Err(after_root("a CDATA section")),
             Event::Start(e) => (true, e.local_name()),
-            Event::Empty(e) => (false, e.local_name()),
+            Event::Empty(e) => {
+                closed = depth == 0;
+                (false, e.local_name())
+            }
             Event::End(_) => {
                 depth = depth.saturating_sub(1);
+                closed = depth == 0;
                 continue;
             }
             Event::Eof => return Ok(()),
@@ -76,7 +105,8 @@ fn check_size(xml: &str) -> Result<(), UrdfProblem> {
 /// stream, stops at the limit.
 pub(crate) fn read_urdf_text(path: &Path) -> Result<String, UrdfProblem> {
     let read = |e: std::io::Error| UrdfProblem::Read(e.to_string());
-    let file = std::fs::File::open(path).map_err(read)?;
+    // Only a regular file: a FIFO without a writer would block, a device could be endless.
+    let file = crate::files::open_regular(path).map_err(read)?;
     let mut bytes = Vec::new();
     file.take(MAX_URDF_BYTES + 1)
         .read_to_end(&mut bytes)
@@ -495,6 +525,12 @@ impl UrdfTree {
         if !axis_vec.iter().all(|v| v.is_finite()) || axis_vec.norm() < 1e-12 {
             return Err(bad(format!("axis {a:?} is zero or not finite")));
         }
+        // `1e308 1e308 0` is finite but its length overflows: normalised it would be zero.
+        if !axis_vec.norm().is_finite() {
+            return Err(bad(format!(
+                "axis {a:?} is too long: its length overflows (give a unit vector)"
+            )));
+        }
         let axis = Unit::new_normalize(axis_vec);
         let limit = &joint.limit;
         let velocity = if limit.velocity > 0.0 {
@@ -721,6 +757,44 @@ mod tests {
             let p = problem(&xml, "a", "c");
             assert!(matches!(p, UrdfProblem::BadJointValue { .. }), "{to}: {p}");
         }
+    }
+
+    #[test]
+    fn an_axis_whose_length_overflows_is_refused() {
+        for axis in ["1e308 1e308 0", "1.7e308 0 1.7e308", "-1e200 1e200 1e200"] {
+            let xml = arm("").replacen(r#"<axis xyz="0 0 1"/>"#, &format!(r#"<axis xyz="{axis}"/>"#), 1);
+            let p = problem(&xml, "a", "c");
+            assert!(
+                matches!(p, UrdfProblem::BadJointValue { ref what, .. } if what.contains("overflows")),
+                "{axis}: {p}"
+            );
+        }
+        // A long but representable axis is normalised.
+        let xml = arm("").replacen(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 1e150"/>"#, 1);
+        assert!(Chain::from_urdf_str(&xml, "a", "c").is_ok());
+    }
+
+    #[test]
+    fn content_after_the_robot_element_and_nul_bytes_are_refused() {
+        let second = format!("{}\n<robot name=\"u\"><link name=\"x\"/></robot>", arm(""));
+        let text = format!("{}\ntrailing words", arm(""));
+        let nul = format!("{}\0\0<joint/>", arm(""));
+        let nul_inside = arm("").replacen("<link name=\"c\"/>", "<link name=\"c\"/>\0", 1);
+        for (xml, want) in [
+            (&second, "an element <robot> at byte"),
+            (&text, "text at byte"),
+            (&nul, "a NUL byte at byte"),
+            (&nul_inside, "a NUL byte at byte"),
+        ] {
+            let p = problem(xml, "a", "c");
+            assert!(
+                matches!(p, UrdfProblem::Parse(ref m) if m.contains(want)),
+                "{want}: {p}"
+            );
+        }
+        // Comments, processing instructions and white space after it are fine.
+        let fine = format!("{}\n<!-- generated -->\n<?pi x?>\n\n", arm(""));
+        assert!(Chain::from_urdf_str(&fine, "a", "c").is_ok());
     }
 
     #[test]

@@ -69,8 +69,12 @@ pub enum SimError {
         source: Box<crate::robot::RobotError>,
     },
     /// The camera sees no usable object at the taught pose, so nothing can be taught.
-    #[error("teaching failed at the taught pose")]
+    #[error(
+        "scenario {file}: teaching failed at the taught pose (the view that `taught`, `camera` and `target` give)"
+    )]
     Teach {
+        /// The file (or built-in name).
+        file: String,
         /// What failed.
         source: Box<crate::servo::ServoError>,
     },

@@ -532,6 +532,7 @@ pub fn check(
     s.servo
         .teach_frame_with_points(extractor, &taught_frame.image, &s.q_taught, points)
         .map_err(|e| SimError::Teach {
+            file: file.clone(),
             source: Box::new(e),
         })?;
     let cam = fk(s.servo.chain(), &s.q_initial, &file)?;
@@ -592,6 +593,7 @@ pub fn simulate(
             true_corners(sc, &scene, &cam_taught, ideal),
         )
         .map_err(|e| SimError::Teach {
+            file: source.label.clone(),
             source: Box::new(e),
         })?;
     let model = servo.camera();

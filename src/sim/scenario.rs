@@ -80,7 +80,7 @@ pub struct CameraSpec {
     /// Focal length (pixels).
     pub focal: f64,
     /// Principal point `(u0, v0)` (pixels); default the image centre `((W-1)/2, (H-1)/2)`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::option")]
     pub principal_point: Option<[f64; 2]>,
 }
 
@@ -104,6 +104,7 @@ pub struct ModelSpec {
     /// Believed focal length = true focal length x this (1.05 is a +5 % error).
     pub focal_scale: f64,
     /// Believed principal point = true one + this (pixels).
+    #[serde(deserialize_with = "exact::array")]
     pub principal_point_offset: [f64; 2],
 }
 
@@ -146,9 +147,10 @@ fn default_tip() -> String {
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
     /// Position (m).
+    #[serde(deserialize_with = "exact::array")]
     pub position: [f64; 3],
     /// Roll, pitch, yaw (degrees).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub rpy_deg: [f64; 3],
 }
 
@@ -227,6 +229,7 @@ pub enum Illumination {
         /// Gain at the spot's centre.
         peak: f64,
         /// Spot centre `(u, v)` in pixels.
+        #[serde(deserialize_with = "exact::array")]
         center: [f64; 2],
         /// Standard deviation of the spot (pixels).
         radius: f64,
@@ -250,6 +253,7 @@ pub struct SpeckleSpec {
 #[serde(deny_unknown_fields)]
 pub struct OccluderSpec {
     /// Vertices in the world frame (m), at least 3, coplanar.
+    #[serde(deserialize_with = "exact::arrays")]
     pub vertices: Vec<[f64; 3]>,
     /// Gray level.
     pub gray: u8,
@@ -308,6 +312,134 @@ fn default_supersample() -> u32 {
     8
 }
 
+/// Fixed-size arrays read with their length checked: serde's own `[f64; N]` ignores elements
+/// past the N-th (`position = [0, 0, 0.35, 1]` would pass as `[0, 0, 0.35]`).
+pub(crate) mod exact {
+    use serde::de::{self, Deserialize, Deserializer, SeqAccess, Visitor};
+    use std::fmt;
+
+    /// `[f64; N]` that refuses any other number of elements.
+    struct Exact<const N: usize>([f64; N]);
+
+    impl<'de, const N: usize> Deserialize<'de> for Exact<N> {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V<const N: usize>;
+            impl<'de, const N: usize> Visitor<'de> for V<N> {
+                type Value = Exact<N>;
+                fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                    write!(f, "an array of exactly {N} numbers")
+                }
+                fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Exact<N>, A::Error> {
+                    let mut out = [0.0; N];
+                    let mut count = 0usize;
+                    while let Some(x) = seq.next_element::<f64>()? {
+                        if let Some(slot) = out.get_mut(count) {
+                            *slot = x;
+                        }
+                        count += 1;
+                    }
+                    if count != N {
+                        return Err(de::Error::invalid_length(count, &self));
+                    }
+                    Ok(Exact(out))
+                }
+            }
+            d.deserialize_seq(V::<N>)
+        }
+    }
+
+    /// An `[f64; N]` field.
+    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+        Exact::<N>::deserialize(d).map(|e| e.0)
+    }
+
+    /// An optional `[f64; N]` field.
+    pub fn option<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<[f64; N]>, D::Error> {
+        Option::<Exact<N>>::deserialize(d).map(|o| o.map(|e| e.0))
+    }
+
+    /// A list of `[f64; N]`.
+    pub fn arrays<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Vec<[f64; N]>, D::Error> {
+        Vec::<Exact<N>>::deserialize(d).map(|v| v.into_iter().map(|e| e.0).collect())
+    }
+}
+
+/// The fixed-size arrays of a scenario: dotted key (`[]` for every element of a list) and the
+/// number of elements.
+const FIXED_ARRAYS: &[(&str, usize)] = &[
+    ("camera.principal_point", 2),
+    ("model.principal_point_offset", 2),
+    ("target.pose.position", 3),
+    ("target.pose.rpy_deg", 3),
+    ("target.shape.vertices[]", 2),
+    ("scene.illumination.center", 2),
+    ("occluder.vertices[]", 3),
+    ("taught.position", 3),
+    ("taught.rpy_deg", 3),
+    ("initial.camera.position", 3),
+    ("initial.camera.rpy_deg", 3),
+];
+
+/// Refuses a fixed-size array with another number of elements, naming its key.
+fn check_array_lengths(table: &toml::Table, file: &str) -> Result<(), SimError> {
+    /// `value` at `key` (its segments so far), with `path` still to follow.
+    fn walk(
+        value: &toml::Value,
+        key: &mut Vec<String>,
+        path: &[&str],
+        len: usize,
+        file: &str,
+    ) -> Result<(), SimError> {
+        let Some((first, rest)) = path.split_first() else {
+            return match value {
+                toml::Value::Array(items) if items.len() != len => Err(SimError::Invalid {
+                    file: file.to_string(),
+                    key: key.join("."),
+                    value: value.to_string(),
+                    why: format!("must have exactly {len} numbers, not {}", items.len()),
+                }),
+                _ => Ok(()),
+            };
+        };
+        let (name, each) = match first.strip_suffix("[]") {
+            Some(name) => (name, true),
+            None => (*first, false),
+        };
+        let Some(child) = value.get(name) else {
+            return Ok(());
+        };
+        match (each, child) {
+            (true, toml::Value::Array(items)) => {
+                for (i, item) in items.iter().enumerate() {
+                    key.push(format!("{name}[{i}]"));
+                    walk(item, key, rest, len, file)?;
+                    key.pop();
+                }
+                Ok(())
+            }
+            (true, _) => Ok(()),
+            (false, _) => {
+                key.push(name.to_string());
+                walk(child, key, rest, len, file)?;
+                key.pop();
+                Ok(())
+            }
+        }
+    }
+    for (dotted, len) in FIXED_ARRAYS {
+        let path: Vec<&str> = dotted.split('.').collect();
+        let Some(top) = table.get(path[0]) else {
+            continue;
+        };
+        walk(top, &mut vec![path[0].to_string()], &path[1..], *len, file)?;
+    }
+    Ok(())
+}
+
 /// Where a scenario came from, for error messages and relative paths.
 #[derive(Debug, Clone)]
 pub struct Source {
@@ -317,12 +449,23 @@ pub struct Source {
     pub dir: Option<PathBuf>,
 }
 
+/// The longest scenario `name`, in bytes: it names outputs and is printed in every message.
+pub const MAX_NAME_BYTES: usize = 200;
+
+/// The longest scenario `description`, in bytes.
+pub const MAX_DESCRIPTION_BYTES: usize = 4096;
+
 /// The largest scenario file read, in bytes (1 MiB; the built-in ones take about 2 KB).
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 impl Scenario {
     /// Parses and checks a scenario from TOML text; `label` names it in errors.
     pub fn from_toml_str(text: &str, label: &str) -> Result<Self, SimError> {
+        // Fixed-size arrays first, so that a wrong count is named by its dotted key (the
+        // schema below refuses it too, but names only the line).
+        if let Ok(table) = text.parse::<toml::Table>() {
+            check_array_lengths(&table, label)?;
+        }
         let sc: Scenario = toml::from_str(text).map_err(|e| SimError::Parse {
             file: label.to_string(),
             message: e.to_string().trim_end().replace('\n', " | "),
@@ -340,7 +483,8 @@ impl Scenario {
         };
         // At most one byte more than the limit is read: a huge file or an endless stream stops.
         let mut bytes = Vec::new();
-        std::fs::File::open(path)
+        // Only a regular file: a FIFO without a writer would block the open.
+        crate::files::open_regular(path)
             .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_end(&mut bytes))
             .map_err(read)?;
         if bytes.len() as u64 > MAX_SCENARIO_BYTES {
@@ -372,8 +516,11 @@ impl Scenario {
             return r;
         }
         let path = Path::new(name_or_file);
-        if path.exists() {
-            return Self::from_file(path);
+        // Anything there but a missing file is read and its own error told (a symbolic link
+        // loop says so, instead of "no such scenario"); a dangling link is not found.
+        match std::fs::metadata(path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            _ => return Self::from_file(path),
         }
         Err(SimError::UnknownScenario(
             name_or_file.to_string(),
@@ -461,6 +608,21 @@ impl Scenario {
             Ok(())
         };
 
+        // The name and description are printed and drawn into every output: bounded, so that a
+        // 900 KB name is refused at once instead of rendered into every picture.
+        for (key, text, max) in [
+            ("name", &self.name, MAX_NAME_BYTES),
+            ("description", &self.description, MAX_DESCRIPTION_BYTES),
+        ] {
+            if text.len() > max {
+                let start: String = text.chars().take(40).collect();
+                return Err(bad(
+                    key,
+                    format!("{start:?}... ({} bytes)", text.len()),
+                    &format!("must be at most {max} bytes"),
+                ));
+            }
+        }
         let c = &self.camera;
         if !(16..=8192).contains(&c.width) {
             return Err(bad(
@@ -477,6 +639,14 @@ impl Scenario {
             ));
         }
         positive("camera.focal", c.focal)?;
+        // Below a pixel the whole half-space in front of the camera lands on a pixel or two.
+        if !(1.0..=1e6).contains(&c.focal) {
+            return Err(bad(
+                "camera.focal",
+                c.focal.to_string(),
+                "must be in [1, 1e6] pixels",
+            ));
+        }
         if let Some([u, v]) = c.principal_point {
             if !(u.is_finite() && (0.0..f64::from(c.width)).contains(&u)) {
                 return Err(bad(
@@ -742,5 +912,115 @@ impl Scenario {
             },
         })?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn task1() -> &'static str {
+        BUILTIN.iter().find(|(n, _)| *n == "task1").unwrap().1
+    }
+
+    /// The error of task1 with `from` replaced by `to`.
+    fn refusal(from: &str, to: &str) -> String {
+        let text = task1();
+        assert!(text.contains(from), "task1 has no {from:?}");
+        match Scenario::from_toml_str(&text.replacen(from, to, 1), "t.toml") {
+            Ok(_) => panic!("{to:?} was accepted"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn arrays_with_another_count_are_refused_by_their_key() {
+        // Before: four or ten elements passed as the first three.
+        let cases = [
+            (
+                "position = [0.0, 0.0, 0.3483]",
+                "position = [0.0, 0.0, 0.3483, 1]",
+                "key `taught.position` = [0.0, 0.0, 0.3483, 1]: must have exactly 3 numbers, not 4",
+            ),
+            (
+                "position = [0.0, 0.0, 0.3483]",
+                "position = [0, 0, 0.3483, 1, 2, 3, 4, 5, 6, 7]",
+                "key `taught.position`",
+            ),
+            (
+                "position = [0.0, 0.0, 0.3483]",
+                "position = [0.0, 0.0]",
+                "must have exactly 3 numbers, not 2",
+            ),
+            (
+                "rpy_deg = [180.0, 0.0, 44.0]",
+                "rpy_deg = [180.0, 0.0, 44.0, 0.0]",
+                "key `taught.rpy_deg`",
+            ),
+            (
+                "rpy_deg = [0.0, -30.0, 0.0]",
+                "rpy_deg = [0.0, -30.0, 0.0, 9]",
+                "key `target.pose.rpy_deg`",
+            ),
+            (
+                "rpy_deg = [180.0, 0.0, 0.94]",
+                "rpy_deg = [180.0, 0.0, 0.94, 1]",
+                "key `initial.camera.rpy_deg`",
+            ),
+            (
+                "focal = 1081.0",
+                "focal = 1081.0\nprincipal_point = [319.5, 239.5, 1]",
+                "key `camera.principal_point` = [319.5, 239.5, 1]: must have exactly 2 numbers, not 3",
+            ),
+        ];
+        for (from, to, want) in cases {
+            let e = refusal(from, to);
+            assert!(e.contains(want), "{to}: {e}");
+            assert!(e.starts_with("scenario t.toml: "), "{e}");
+        }
+        // Trailing junk of another type inside the array: refused too.
+        let e = refusal(
+            "position = [0.0, 0.0, 0.3483]",
+            "position = [0.0, 0.0, 0.3483, \"x\"]",
+        );
+        assert!(e.contains("taught.position"), "{e}");
+        // The schema refuses a wrong count even without the key check (the library's own
+        // deserialiser).
+        let v: Result<PoseSpec, _> = toml::from_str("position = [1.0, 2.0, 3.0, 4.0]");
+        assert!(v.unwrap_err().to_string().contains("exactly 3 numbers"));
+        let v: Result<OccluderSpec, _> = toml::from_str("gray = 1\nvertices = [[0.0, 0.0, 0.0], [1.0, 1.0]]");
+        assert!(v.unwrap_err().to_string().contains("exactly 3 numbers"));
+    }
+
+    #[test]
+    fn a_huge_name_is_refused_at_once_and_shown_short() {
+        let name = "n".repeat(900_000);
+        let t0 = std::time::Instant::now();
+        let e = refusal("name = \"task1\"", &format!("name = \"{name}\""));
+        assert!(t0.elapsed().as_secs() < 5);
+        assert!(e.contains("key `name`"), "{e}");
+        assert!(e.contains("(900000 bytes): must be at most 200 bytes"), "{e}");
+        assert!(e.len() < 300, "{} bytes", e.len());
+    }
+
+    #[test]
+    fn a_focal_length_below_a_pixel_is_refused_by_its_key() {
+        // Before: "teaching failed at the taught pose: ... a single gray level", naming nothing.
+        let e = refusal("focal = 1081.0", "focal = 1e-9");
+        assert!(e.contains("key `camera.focal` = 0.000000001: must be in [1, 1e6] pixels"), "{e}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlink_loop_and_a_fifo_are_named_for_what_they_are() {
+        let dir = tempfile::tempdir().unwrap();
+        let looped = dir.path().join("loop.toml");
+        std::os::unix::fs::symlink(&looped, &looped).unwrap();
+        let e = crate::error_chain(&Scenario::load(looped.to_str().unwrap()).unwrap_err());
+        assert!(e.contains("loop.toml") && e.contains("symbolic links"), "{e}");
+        let fifo = dir.path().join("fifo.toml");
+        rustix::fs::mkfifoat(rustix::fs::CWD, &fifo, rustix::fs::Mode::RUSR).unwrap();
+        let e = crate::error_chain(&Scenario::load(fifo.to_str().unwrap()).unwrap_err());
+        assert!(e.contains("is a FIFO (named pipe)"), "{e}");
     }
 }

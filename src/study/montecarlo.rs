@@ -100,6 +100,19 @@ pub fn write_replays(
     Ok(n)
 }
 
+/// The most trials a study takes: at about a tenth of a second a run, 100,000 trials of the
+/// four methods are half a day on 8 cores; more is a typo.
+pub const MAX_TRIALS: usize = 100_000;
+
+/// The most runs (trials x methods) a study takes.
+pub const MAX_RUNS: usize = 400_000;
+
+/// The memory a run takes until the report is written, counted against the memory budget
+/// ([`crate::vision::MemoryBudget`]): its outcome record (about 200 bytes with its category
+/// and reason), its trial's start, and its rows in the report's JSON, CSV and Markdown, which
+/// are built in memory (about 1 KB), with a margin.
+pub const BYTES_PER_RUN: u64 = 2048;
+
 /// The parameters of a study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyConfig {
@@ -131,6 +144,13 @@ impl StudyConfig {
         if self.trials == 0 {
             return Err(bad("trials", "0".into(), "must be at least 1"));
         }
+        if self.trials > MAX_TRIALS {
+            return Err(bad(
+                "trials",
+                self.trials.to_string(),
+                &format!("must be at most {MAX_TRIALS}"),
+            ));
+        }
         if self.methods.is_empty() {
             return Err(bad("methods", String::new(), "name at least one method"));
         }
@@ -146,6 +166,44 @@ impl StudyConfig {
             if self.shapes[..i].contains(s) {
                 return Err(bad("shapes", s.clone(), "listed twice"));
             }
+        }
+        // Checked before any work: the starts and outcomes of every run are held until the
+        // report is written.
+        let runs = self.trials.saturating_mul(self.methods.len());
+        let runs_text = || {
+            format!(
+                "{} ({} trials x {} methods)",
+                runs,
+                self.trials,
+                self.methods.len()
+            )
+        };
+        if runs > MAX_RUNS {
+            return Err(bad(
+                "trials",
+                runs_text(),
+                &format!("a study makes at most {MAX_RUNS} runs"),
+            ));
+        }
+        let budget = crate::vision::MemoryBudget::from_env().map_err(|e| {
+            StudyError::Parameter {
+                key: e.var.into(),
+                value: format!("{:?}", e.value),
+                reason: "is not a memory size: give bytes, or a number followed by K, M or G".into(),
+            }
+        })?;
+        let needed = (runs as u64).saturating_mul(BYTES_PER_RUN);
+        if needed > budget.bytes() {
+            return Err(bad(
+                "trials",
+                runs_text(),
+                &format!(
+                    "{runs} runs need about {needed} bytes ({BYTES_PER_RUN} a run), above the \
+                     memory budget of {} bytes ({})",
+                    budget.bytes(),
+                    crate::vision::MemoryBudget::ENV
+                ),
+            ));
         }
         self.envelope.validate()
     }

@@ -22,10 +22,11 @@ fn rgb(c: (u8, u8, u8)) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-fn plot_error(dir: &Path, stem: &str, e: impl ToString) -> StudyError {
+/// A chart's failure, naming its file once.
+fn plot_error(e: chart::ChartError) -> StudyError {
     StudyError::Plot {
-        path: dir.join(format!("{stem}.png")),
-        reason: e.to_string(),
+        path: e.path,
+        reason: e.reason,
     }
 }
 
@@ -63,7 +64,7 @@ pub fn bars(
     };
     chart::write_bars(&b, dir, stem)
         .map(|_| ())
-        .map_err(|e| plot_error(dir, stem, e))
+        .map_err(plot_error)
 }
 
 /// Empirical distribution curves `dir/stem.{png,svg}`: for each series, the percentage of its
@@ -121,7 +122,7 @@ pub fn cdf(
     };
     chart::write_figure(&f, dir, stem)
         .map(|_| ())
-        .map_err(|e| plot_error(dir, stem, e))
+        .map_err(plot_error)
 }
 
 /// The plots of an occlusion comparison: `views.{png,svg}`, the corners and centroids of the
@@ -175,7 +176,7 @@ pub fn compare_plots(
         width: 1000,
         row_height: 760,
     };
-    chart::write_figure(&f, dir, "views").map_err(|e| plot_error(dir, "views", e))?;
+    chart::write_figure(&f, dir, "views").map_err(plot_error)?;
     Ok(vec![(
         "views",
         "Corners (joined in contour order) and moment centroids of the taught view and of the \
@@ -254,7 +255,7 @@ pub fn sensitivity_plots(
             width: 1400,
             row_height: 560,
         };
-        chart::write_figure(&f, dir, stem).map_err(|e| plot_error(dir, stem, e))?;
+        chart::write_figure(&f, dir, stem).map_err(plot_error)?;
         out.push((
             stem,
             format!(

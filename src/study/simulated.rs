@@ -97,7 +97,7 @@ fn simulate_quietly(
     simulate(sc, source, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| {
         let not_applicable = matches!(
             &e,
-            crate::sim::SimError::Teach { source }
+            crate::sim::SimError::Teach { source, .. }
                 if matches!(**source, crate::servo::ServoError::Control(ControlError::NotApplicable { .. }))
         );
         let text = crate::error_chain(&e);

@@ -125,6 +125,31 @@ impl MemoryBudget {
         limits.max_alloc = Some(self.bytes);
         limits
     }
+
+    /// What a PNG decoder may allocate besides the pixels: its ancillary chunks (a colour
+    /// profile inflated from `iCCP`, `tEXt`/`zTXt`/`iTXt` text, `eXIf`) and its row buffers.
+    /// A 64th of the budget plus the largest row (`MAX_SIDE` pixels of 8 bytes): 16.25 MiB of
+    /// the default budget.
+    ///
+    /// ```
+    /// use ibvs::vision::MemoryBudget;
+    /// assert_eq!(MemoryBudget::new(64 << 20).png_metadata_bytes(), (1 << 20) + (256 << 10));
+    /// ```
+    pub fn png_metadata_bytes(self) -> u64 {
+        self.bytes / 64 + u64::from(super::MAX_SIDE) * 8
+    }
+
+    /// [`MemoryBudget::decoder_limits`] for a PNG: the PNG decoder applies its allocation
+    /// ceiling to its ancillary chunks and row buffers alone (the pixels are checked against
+    /// the budget from the header, [`MemoryBudget::check_frame`]), so the ceiling is
+    /// [`MemoryBudget::png_metadata_bytes`]. A colour profile that would inflate beyond it is
+    /// dropped (the frame is converted to luma without it); text or EXIF chunks beyond it make
+    /// the image refused.
+    pub fn png_decoder_limits(self) -> image::Limits {
+        let mut limits = self.decoder_limits();
+        limits.max_alloc = Some(self.png_metadata_bytes());
+        limits
+    }
 }
 
 #[cfg(test)]

@@ -13,8 +13,9 @@ const HEAD: usize = 16;
 /// memory budget [`MemoryBudget::from_env`] gives (1 GiB unless `IBVS_MEMORY_BUDGET` says
 /// otherwise).
 ///
-/// The format is recognised from the first bytes (not the extension) before the rest is read;
-/// a file larger than the budget is refused unread, and a frame whose decoding or whose copies
+/// Only a regular file is read (a FIFO, socket or device is refused by its kind, without
+/// blocking). The format is recognised from the first bytes (not the extension) before the
+/// rest is read; a file larger than the budget is refused unread, and a frame whose decoding or whose copies
 /// through the front end ([`FRONT_END_COPIES`]) would exceed the budget is refused from its
 /// header, before its pixels are decoded. Colour is converted to luma. A missing, unreadable,
 /// unsupported, truncated, empty or oversized image is an error naming the file.
@@ -42,9 +43,11 @@ pub fn load_gray_within(
         },
     };
     let max = budget.max_file_bytes();
-    let mut file = std::fs::File::open(path).map_err(unreadable)?;
+    // Only a regular file is read: a FIFO, socket or device is refused by its kind, unopened
+    // (a FIFO without a writer would block, a device could be read forever).
+    let mut file = crate::files::open_regular(path).map_err(unreadable)?;
     let meta = file.metadata().map_err(unreadable)?;
-    if meta.is_file() && meta.len() > max {
+    if meta.len() > max {
         return Err(LoadError::FileTooLarge {
             path: name,
             size: meta.len(),
@@ -57,25 +60,9 @@ pub fn load_gray_within(
         .read_to_end(&mut head)
         .map_err(unreadable)?;
     let format = recognise(&head, &name)?;
-    if meta.is_file() {
-        // A regular file is decoded as it is read: its bytes are never all held at once.
-        file.seek(SeekFrom::Start(0)).map_err(unreadable)?;
-        decode(BufReader::new(file), format, &name, budget)
-    } else {
-        // A pipe or a device: read up to the limit, then decode from memory.
-        let mut bytes = head;
-        file.take(max + 1 - bytes.len() as u64)
-            .read_to_end(&mut bytes)
-            .map_err(unreadable)?;
-        if bytes.len() as u64 > max {
-            return Err(LoadError::FileTooLarge {
-                path: name,
-                size: bytes.len() as u64,
-                max,
-            });
-        }
-        decode(Cursor::new(bytes), format, &name, budget)
-    }
+    // The file is decoded as it is read: its bytes are never all held at once.
+    file.seek(SeekFrom::Start(0)).map_err(unreadable)?;
+    decode(BufReader::new(file), format, &name, budget)
 }
 
 /// Decodes an image held in memory (any format [`load_gray`] reads) as an 8-bit gray frame,
@@ -130,8 +117,27 @@ fn decode(
         problem,
     };
     let mut reader = ImageReader::with_format(input, format);
-    reader.limits(budget.decoder_limits());
-    let decoder = reader.into_decoder().map_err(|e| decode_error(name, e))?;
+    // A PNG's ancillary chunks are allocated by its decoder before the pixels: a 2 MB iCCP
+    // chunk can inflate to 2 GiB. They get a small share of the budget of their own.
+    let png = format == ImageFormat::Png;
+    reader.limits(if png {
+        budget.png_decoder_limits()
+    } else {
+        budget.decoder_limits()
+    });
+    let decoder = reader.into_decoder().map_err(|e| match e {
+        ImageError::Limits(l) if png && l.kind() == image::error::LimitErrorKind::InsufficientMemory => {
+            LoadError::TooLarge {
+                path: name.to_string(),
+                reason: format!(
+                    "its ancillary chunks (text, EXIF, colour profile) need more than the {} bytes \
+                     the memory budget leaves them",
+                    budget.png_metadata_bytes()
+                ),
+            }
+        }
+        e => decode_error(name, e),
+    })?;
     let (width, height) = decoder.dimensions();
     check_size(width, height).map_err(frame_error)?;
     // The decoded pixels and the gray frame made from them, or the frame and its copies
