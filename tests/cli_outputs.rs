@@ -569,8 +569,8 @@ fn os_messages_are_said_once_and_control_characters_escaped() {
     let err = text(&o.stderr);
     assert!(!o.status.success());
     assert!(err.contains("cannot read scenario file"), "{err}");
-    let os = std::io::Error::from_raw_os_error(21).to_string(); // EISDIR
-    assert_eq!(err.matches(&os).count(), 1, "{err}");
+    // A folder is refused by its kind before it is read (EISDIR was said twice once).
+    assert_eq!(err.matches("is a folder, not a regular file").count(), 1, "{err}");
 
     let task1 = text(&run_ibvs(&["scenario", "show", "task1"]).stdout);
     let evil = task1.replacen(

@@ -372,3 +372,157 @@ fn a_camera_whose_run_exceeds_the_budget_is_refused_at_set_up() {
     let ok = with_budget("64M", &["scenario", "check", "task1"]);
     assert_eq!(ok.code, Some(0), "{}", ok.stderr);
 }
+
+/// Makes a FIFO (named pipe) at `path`.
+fn mkfifo(path: &Path) {
+    let made = Command::new("mkfifo").arg(path).status().unwrap();
+    assert!(made.success());
+}
+
+#[test]
+fn fifos_named_as_inputs_are_refused_by_kind_without_blocking() {
+    // Before: each of these blocked until a writer came (forever).
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe");
+    mkfifo(&fifo);
+    let f = fifo.to_str().unwrap();
+    let want = "is a FIFO (named pipe), not a regular file; it was not read";
+    for args in [
+        vec!["features", f],
+        vec!["preprocess", f, "--out", "/nonexistent/never"],
+        vec!["robot", "info", "--urdf", f],
+        vec!["scenario", "check", f],
+        vec!["run", f, "--out", "/nonexistent/never"],
+    ] {
+        let r = quick(&args);
+        r.refused_with(want);
+        assert!(r.stderr.contains(f), "{args:?}: {}", r.stderr);
+        assert!(r.secs < 10.0, "{args:?}: {} s", r.secs);
+    }
+    // A scenario whose [robot] urdf is the FIFO.
+    let task1 = quick(&["scenario", "show", "task1"]).stdout;
+    let scenario = task1.replacen("builtin:motoman_upj", f, 1);
+    assert_ne!(scenario, task1);
+    let path = write(dir.path(), "fifo_robot.toml", &scenario);
+    let r = quick(&["scenario", "check", &path]);
+    r.refused_with(want);
+    assert!(r.stderr.contains("key `robot.urdf`"), "{}", r.stderr);
+}
+
+#[test]
+fn study_sizes_are_bounded_before_any_work() {
+    // Before: accepted and started, memory growing without bound.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = out.to_str().unwrap();
+    for trials in ["1000000000", "18446744073709551615", "100001"] {
+        let r = quick(&["study", "--trials", trials, "--seed", "1", "--out", o]);
+        r.refused_with(&format!(
+            "study parameter `trials` = {trials}: must be at most 100000"
+        ));
+        assert!(r.secs < 10.0);
+    }
+    // Trials x methods against the memory budget: 20000 x 4 runs do not fit 64 MiB.
+    let r = with_budget("64M", &["study", "--trials", "20000", "--seed", "1", "--out", o]);
+    r.refused_with("80000 (20000 trials x 4 methods): 80000 runs need about 163840000 bytes");
+    assert!(!out.exists(), "nothing written");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn a_plot_that_cannot_be_written_is_one_plain_line_naming_it_once() {
+    // Before: `drawing plot P: P: backend error: Drawing backend error:
+    // ImageError(IoError(Custom { kind: Other, error: "File too large (os error 27)" }))`.
+    // Files above 16 KB cannot be written (RLIMIT_FSIZE; SIGXFSZ ignored, so the write fails).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 16; exec '{}' study --trials 1 --seed 1 --methods thesis \
+             --shapes rectangle --backend cpu --out '{}'",
+            env!("CARGO_BIN_EXE_ibvs"),
+            out.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let line = err.lines().find(|l| l.starts_with("error")).unwrap();
+    assert!(line.starts_with("error: drawing plot "), "{line}");
+    assert!(line.ends_with(".png: File too large (os error 27)"), "{line}");
+    assert_eq!(line.matches(".png").count(), 1, "the file is named once: {line}");
+    assert!(!line.contains("backend error") && !line.contains("Custom {"), "{line}");
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left");
+}
+
+#[test]
+fn messages_name_the_option_or_file_and_the_value_as_given() {
+    // `robot ik` with a target of 1e308 m: "joint `joint_1_s` has the non-finite value NaN",
+    // a value nobody gave, before.
+    let r = quick(&[
+        "robot", "ik", "--urdf", UPJ, "--tip", "tool0", "--position", "1e308,0,0.3", "--rpy",
+        "0,0,0",
+    ]);
+    r.refused_with("--position 1e308,0,0.3 --rpy 0,0,0: ");
+    assert!(!r.stderr.contains("NaN"), "{}", r.stderr);
+    // The same from a URDF whose joint origin is 1e308 m.
+    let dir = tempfile::tempdir().unwrap();
+    let far = std::fs::read_to_string(UPJ)
+        .unwrap()
+        .replacen(r#"xyz="0.150 0 0.300""#, r#"xyz="1e308 0 0.300""#, 1);
+    let far = write(dir.path(), "far.urdf", &far);
+    let r = quick(&[
+        "robot", "ik", "--urdf", &far, "--tip", "tool0", "--position", "0.3,0,0.3", "--rpy",
+        "0,0,0",
+    ]);
+    r.refused_with("far.urdf (base_link -> tool0): the error between the tip pose and the IK target is not finite");
+    assert!(!r.stderr.contains("NaN"), "{}", r.stderr);
+    // A scenario path that is a symbolic link loop: "no built-in scenario or file named"
+    // before, hiding ELOOP.
+    let looped = dir.path().join("loop.toml");
+    std::os::unix::fs::symlink(&looped, &looped).unwrap();
+    quick(&["scenario", "check", looped.to_str().unwrap()])
+        .refused_with("loop.toml: Too many levels of symbolic links");
+    // `features --principal 1e308,1e308`: the features overflow, and --principal is named.
+    let r = quick(&[
+        "features", SAMPLE, "--backend", "cpu", "--principal", "1e308,1e308", "--focal", "800",
+        "--depth", "0.5",
+    ]);
+    r.refused_with("(with --principal 1e308,1e308)");
+    // A teaching failure at `focal = 1e-9` named no file or key; refused by its key now.
+    let task1 = quick(&["scenario", "show", "task1"]).stdout;
+    let tiny = write(
+        dir.path(),
+        "tiny.toml",
+        &task1.replacen("focal = 1081.0", "focal = 1e-9", 1),
+    );
+    quick(&["scenario", "check", &tiny])
+        .refused_with("tiny.toml: key `camera.focal` = 0.000000001: must be in [1, 1e6] pixels");
+}
+
+#[test]
+fn long_names_are_shortened_in_messages_and_a_huge_scenario_name_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 4000-byte path in an error is cut to its start and end.
+    let deep = format!("{}{}/x.png", dir.path().display(), "/d".repeat(2000));
+    let r = quick(&["features", &deep]);
+    r.refused_with("...[");
+    assert!(r.stderr.len() < 600, "{} bytes: {}", r.stderr.len(), r.stderr);
+    assert!(r.stderr.contains("/x.png: no such file"), "{}", r.stderr);
+    // A 900 KB scenario name: `run` took 36 s and printed a 900 KB line before.
+    let task1 = quick(&["scenario", "show", "task1"]).stdout;
+    let named = task1.replacen(
+        "name = \"task1\"",
+        &format!("name = \"{}\"", "n".repeat(900_000)),
+        1,
+    );
+    let path = write(dir.path(), "named.toml", &named);
+    let out = dir.path().join("o");
+    let r = quick(&["run", &path, "--out", out.to_str().unwrap()]);
+    r.refused_with("key `name`");
+    assert!(r.stderr.contains("(900000 bytes): must be at most 200 bytes"), "{}", r.stderr);
+    assert!(r.secs < 10.0 && r.stderr.len() < 600, "{} s, {} bytes", r.secs, r.stderr.len());
+    assert!(!out.exists());
+}
