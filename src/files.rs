@@ -88,8 +88,12 @@ mod tests {
     fn fifos_sockets_and_folders_are_refused_by_kind_without_blocking() {
         let dir = tempfile::tempdir().unwrap();
         let fifo = dir.path().join("fifo");
-        rustix::fs::mkfifoat(rustix::fs::CWD, &fifo, rustix::fs::Mode::RUSR | rustix::fs::Mode::WUSR)
-            .unwrap();
+        rustix::fs::mkfifoat(
+            rustix::fs::CWD,
+            &fifo,
+            rustix::fs::Mode::RUSR | rustix::fs::Mode::WUSR,
+        )
+        .unwrap();
         let e = open_regular(&fifo).unwrap_err();
         assert!(e.to_string().starts_with("is a FIFO (named pipe)"), "{e}");
         let sock = dir.path().join("sock");

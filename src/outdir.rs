@@ -911,12 +911,16 @@ mod tests {
         let mut child = std::process::Command::new("true").spawn().unwrap();
         let dead = child.id();
         child.wait().unwrap();
-        let stale = root.path().join(format!("{}{dead}-abcdef", tmp_prefix("out")));
+        let stale = root
+            .path()
+            .join(format!("{}{dead}-abcdef", tmp_prefix("out")));
         std::fs::create_dir(&stale).unwrap();
         std::fs::write(stale.join("partial"), "x").unwrap();
         let live = root.path().join(format!("{}1-abcdef", tmp_prefix("out")));
         std::fs::create_dir(&live).unwrap();
-        let other = root.path().join(format!("{}{dead}-abcdef", tmp_prefix("else")));
+        let other = root
+            .path()
+            .join(format!("{}{dead}-abcdef", tmp_prefix("else")));
         std::fs::create_dir(&other).unwrap();
         let s = Staging::prepare(&dest, "run", false).unwrap();
         assert_eq!(s.removed_stale(), std::slice::from_ref(&stale));
@@ -937,7 +941,11 @@ mod tests {
         first.publish().unwrap();
         let e = second.publish().unwrap_err();
         assert!(matches!(e, OutDirError::Changed { .. }), "{e}");
-        assert_eq!(names(&dest), [MARKER, "first.txt", "sub"], "first's output kept");
+        assert_eq!(
+            names(&dest),
+            [MARKER, "first.txt", "sub"],
+            "first's output kept"
+        );
         let kept: Vec<String> = names(root.path())
             .into_iter()
             .filter(|n| n.starts_with("out.unpublished-"))
@@ -947,7 +955,9 @@ mod tests {
         // Another output of the command moved in place meanwhile is not deleted either.
         let other = root.path().join("other");
         let third = staged(&dest, "study", true, "third.txt");
-        staged(&other, "study", false, "moved.txt").publish().unwrap();
+        staged(&other, "study", false, "moved.txt")
+            .publish()
+            .unwrap();
         std::fs::remove_dir_all(&dest).unwrap();
         std::fs::rename(&other, &dest).unwrap();
         assert!(matches!(third.publish(), Err(OutDirError::Changed { .. })));
@@ -966,7 +976,8 @@ mod tests {
         for overwrite in [false, true] {
             let e = Staging::prepare(&dest, "run", overwrite).unwrap_err();
             assert!(
-                e.to_string().contains("its .ibvs-output is a FIFO (named pipe)"),
+                e.to_string()
+                    .contains("its .ibvs-output is a FIFO (named pipe)"),
                 "{e}"
             );
         }
@@ -979,7 +990,11 @@ mod tests {
         for len in [233, 255] {
             let dest = root.path().join("n".repeat(len));
             let s = staged(&dest, "run", false, "a.txt");
-            assert!(s.dir().file_name().unwrap().len() <= 52 + 17, "{:?}", s.dir());
+            assert!(
+                s.dir().file_name().unwrap().len() <= 52 + 17,
+                "{:?}",
+                s.dir()
+            );
             s.publish().unwrap();
             assert!(dest.join("a.txt").is_file());
             // Kept aside under a name that fits too.
@@ -1009,7 +1024,11 @@ mod tests {
         // Listing the folder for its marker fails: it is no longer where it was.
         let e = s.publish().unwrap_err();
         assert!(matches!(e, OutDirError::Io { .. }), "{e}");
-        assert_eq!(names(&moved), Vec::<String>::new(), "no temporary folder left");
+        assert_eq!(
+            names(&moved),
+            Vec::<String>::new(),
+            "no temporary folder left"
+        );
     }
 
     #[test]

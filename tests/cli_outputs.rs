@@ -200,7 +200,12 @@ fn of_two_overwriters_the_later_refuses_and_keeps_the_first_output() {
         .into_iter()
         .filter(|n| n.starts_with("out.unpublished-"))
         .collect();
-    assert_eq!(kept.len(), 1, "A's output is kept: {:?}", names(root.path()));
+    assert_eq!(
+        kept.len(),
+        1,
+        "A's output is kept: {:?}",
+        names(root.path())
+    );
     assert!(root.path().join(&kept[0]).join("summary.json").is_file());
     assert!(hidden(root.path()).is_empty(), "no temporary folder left");
 }
@@ -570,7 +575,11 @@ fn os_messages_are_said_once_and_control_characters_escaped() {
     assert!(!o.status.success());
     assert!(err.contains("cannot read scenario file"), "{err}");
     // A folder is refused by its kind before it is read (EISDIR was said twice once).
-    assert_eq!(err.matches("is a folder, not a regular file").count(), 1, "{err}");
+    assert_eq!(
+        err.matches("is a folder, not a regular file").count(),
+        1,
+        "{err}"
+    );
 
     let task1 = text(&run_ibvs(&["scenario", "show", "task1"]).stdout);
     let evil = task1.replacen(

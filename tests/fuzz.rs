@@ -1,5 +1,6 @@
 //! Fuzzing, proptest-driven and time-bounded: inputs mutated from the repository's own test data
-//! (scenarios/, robots/, tests/data/) go through the image decoder into the front end, the
+//! (scenarios/, robots/, tests/data/) go through the image decoder into the front end (also
+//! PNG files generated with ancillary chunks: colour profiles, text, EXIF, bombs among them), the
 //! scenario parser and check, the URDF loader and kinematics, and the stream frame reader.
 //! Nothing may panic, and what is accepted must be usable.
 //!
@@ -9,6 +10,8 @@
 //! here becomes a regression test at the end of this file. A longer run by hand:
 //! `IBVS_FUZZ_SECS=600 IBVS_FUZZ_SEED=7 cargo test --release --test fuzz -- --nocapture
 //! --test-threads 1` (docs/limits.md records one).
+
+mod common;
 
 use ibvs::fast::FastExtractor;
 use ibvs::frames::{FrameReader, StreamFormat};
@@ -241,6 +244,39 @@ fn fuzz_image_decoding_into_the_front_end() {
         }
         if let Ok(r) = fast {
             prop_assert!(r.moments.area() <= frame.len() as u64);
+        }
+        Ok(())
+    });
+}
+
+/// PNG files with ancillary chunks (colour profile, compressed and plain text, EXIF), small and
+/// as bombs, mutated, through `decode_gray` (budget 8 MiB): nothing panics, and a chunk never
+/// changes the pixels: every unmutated seed decodes to the plain frame or is refused.
+#[test]
+fn fuzz_png_ancillary_chunks() {
+    let png = read("tests/data/sample_frame.png");
+    let full = image::load_from_memory(&png).unwrap().to_luma8();
+    let small: GrayImage = image::imageops::crop_imm(&full, 280, 200, 96, 72).to_image();
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    small.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    let plain = bytes.into_inner();
+    // Bombs of 4 MiB: inflated or stored, half the budget.
+    let corpus = common::ancillary_corpus(&plain, 4 << 20);
+    let budget = MemoryBudget::new(8 << 20);
+    for seed in &corpus {
+        if let Ok(frame) = decode_gray(seed, "seed", budget) {
+            assert_eq!(frame, small, "an ancillary chunk changed the pixels");
+        }
+    }
+    let params = Params::default();
+    fuzz("ancillary", &corpus, |bytes| {
+        let Ok(frame) = decode_gray(bytes, "fuzz", budget) else {
+            return Ok(());
+        };
+        let fast = FastExtractor::with_params(params).extract(&frame);
+        if frame.len() <= 96 * 72 {
+            let reference = ReferenceExtractor { params }.extract(&frame);
+            prop_assert_eq!(fast, reference);
         }
         Ok(())
     });

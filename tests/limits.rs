@@ -423,7 +423,10 @@ fn study_sizes_are_bounded_before_any_work() {
         assert!(r.secs < 10.0);
     }
     // Trials x methods against the memory budget: 20000 x 4 runs do not fit 64 MiB.
-    let r = with_budget("64M", &["study", "--trials", "20000", "--seed", "1", "--out", o]);
+    let r = with_budget(
+        "64M",
+        &["study", "--trials", "20000", "--seed", "1", "--out", o],
+    );
     r.refused_with("80000 (20000 trials x 4 methods): 80000 runs need about 163840000 bytes");
     assert!(!out.exists(), "nothing written");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
@@ -450,11 +453,25 @@ fn a_plot_that_cannot_be_written_is_one_plain_line_naming_it_once() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     let line = err.lines().find(|l| l.starts_with("error")).unwrap();
     assert!(line.starts_with("error: drawing plot "), "{line}");
-    assert!(line.ends_with(".png: File too large (os error 27)"), "{line}");
-    assert_eq!(line.matches(".png").count(), 1, "the file is named once: {line}");
-    assert!(!line.contains("backend error") && !line.contains("Custom {"), "{line}");
+    assert!(
+        line.ends_with(".png: File too large (os error 27)"),
+        "{line}"
+    );
+    assert_eq!(
+        line.matches(".png").count(),
+        1,
+        "the file is named once: {line}"
+    );
+    assert!(
+        !line.contains("backend error") && !line.contains("Custom {"),
+        "{line}"
+    );
     assert!(!out.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing left"
+    );
 }
 
 #[test]
@@ -462,19 +479,37 @@ fn messages_name_the_option_or_file_and_the_value_as_given() {
     // `robot ik` with a target of 1e308 m: "joint `joint_1_s` has the non-finite value NaN",
     // a value nobody gave, before.
     let r = quick(&[
-        "robot", "ik", "--urdf", UPJ, "--tip", "tool0", "--position", "1e308,0,0.3", "--rpy",
+        "robot",
+        "ik",
+        "--urdf",
+        UPJ,
+        "--tip",
+        "tool0",
+        "--position",
+        "1e308,0,0.3",
+        "--rpy",
         "0,0,0",
     ]);
     r.refused_with("--position 1e308,0,0.3 --rpy 0,0,0: ");
     assert!(!r.stderr.contains("NaN"), "{}", r.stderr);
     // The same from a URDF whose joint origin is 1e308 m.
     let dir = tempfile::tempdir().unwrap();
-    let far = std::fs::read_to_string(UPJ)
-        .unwrap()
-        .replacen(r#"xyz="0.150 0 0.300""#, r#"xyz="1e308 0 0.300""#, 1);
+    let far = std::fs::read_to_string(UPJ).unwrap().replacen(
+        r#"xyz="0.150 0 0.300""#,
+        r#"xyz="1e308 0 0.300""#,
+        1,
+    );
     let far = write(dir.path(), "far.urdf", &far);
     let r = quick(&[
-        "robot", "ik", "--urdf", &far, "--tip", "tool0", "--position", "0.3,0,0.3", "--rpy",
+        "robot",
+        "ik",
+        "--urdf",
+        &far,
+        "--tip",
+        "tool0",
+        "--position",
+        "0.3,0,0.3",
+        "--rpy",
         "0,0,0",
     ]);
     r.refused_with("far.urdf (base_link -> tool0): the error between the tip pose and the IK target is not finite");
@@ -487,8 +522,16 @@ fn messages_name_the_option_or_file_and_the_value_as_given() {
         .refused_with("loop.toml: Too many levels of symbolic links");
     // `features --principal 1e308,1e308`: the features overflow, and --principal is named.
     let r = quick(&[
-        "features", SAMPLE, "--backend", "cpu", "--principal", "1e308,1e308", "--focal", "800",
-        "--depth", "0.5",
+        "features",
+        SAMPLE,
+        "--backend",
+        "cpu",
+        "--principal",
+        "1e308,1e308",
+        "--focal",
+        "800",
+        "--depth",
+        "0.5",
     ]);
     r.refused_with("(with --principal 1e308,1e308)");
     // A teaching failure at `focal = 1e-9` named no file or key; refused by its key now.
@@ -509,7 +552,12 @@ fn long_names_are_shortened_in_messages_and_a_huge_scenario_name_is_refused_at_o
     let deep = format!("{}{}/x.png", dir.path().display(), "/d".repeat(2000));
     let r = quick(&["features", &deep]);
     r.refused_with("...[");
-    assert!(r.stderr.len() < 600, "{} bytes: {}", r.stderr.len(), r.stderr);
+    assert!(
+        r.stderr.len() < 600,
+        "{} bytes: {}",
+        r.stderr.len(),
+        r.stderr
+    );
     assert!(r.stderr.contains("/x.png: no such file"), "{}", r.stderr);
     // A 900 KB scenario name: `run` took 36 s and printed a 900 KB line before.
     let task1 = quick(&["scenario", "show", "task1"]).stdout;
@@ -522,7 +570,17 @@ fn long_names_are_shortened_in_messages_and_a_huge_scenario_name_is_refused_at_o
     let out = dir.path().join("o");
     let r = quick(&["run", &path, "--out", out.to_str().unwrap()]);
     r.refused_with("key `name`");
-    assert!(r.stderr.contains("(900000 bytes): must be at most 200 bytes"), "{}", r.stderr);
-    assert!(r.secs < 10.0 && r.stderr.len() < 600, "{} s, {} bytes", r.secs, r.stderr.len());
+    assert!(
+        r.stderr
+            .contains("(900000 bytes): must be at most 200 bytes"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.secs < 10.0 && r.stderr.len() < 600,
+        "{} s, {} bytes",
+        r.secs,
+        r.stderr.len()
+    );
     assert!(!out.exists());
 }

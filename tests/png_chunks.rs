@@ -6,58 +6,14 @@
 //! A test binary of its own: a child's peak memory counts the memory of the process it was
 //! started from, so nothing else may run here, and the files are written in pieces.
 
+mod common;
+
+use common::{crc_update, zlib_zeros};
 use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
 const SAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sample_frame.png");
-
-/// CRC-32 (PNG's) of `bytes`, continuing from `c` (start with `0xffff_ffff`, finish with `!`).
-fn crc_update(mut c: u32, bytes: &[u8]) -> u32 {
-    for &b in bytes {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xedb8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    c
-}
-
-/// A zlib stream that inflates to `n` zero bytes (`n - 1` a multiple of 258), 13 bits per 258
-/// bytes: one fixed-Huffman block of a literal 0, then matches of length 258 at distance 1
-/// (RFC 1951 3.2.6).
-fn zlib_zeros(n: usize) -> Vec<u8> {
-    assert_eq!((n - 1) % 258, 0);
-    let mut out = vec![0x78, 0x01];
-    let (mut acc, mut bits) = (0u64, 0u32);
-    let mut put = |out: &mut Vec<u8>, value: u64, count: u32| {
-        acc |= value << bits;
-        bits += count;
-        while bits >= 8 {
-            out.push(acc as u8);
-            acc >>= 8;
-            bits -= 8;
-        }
-    };
-    // Huffman codes go most significant bit first: reversed into the LSB-first stream.
-    let code = |c: u64, len: u32| c.reverse_bits() >> (64 - len);
-    put(&mut out, 0b011, 3); // BFINAL = 1, BTYPE = 01 (fixed codes)
-    put(&mut out, code(0x30, 8), 8); // literal 0
-    for _ in 0..(n - 1) / 258 {
-        put(&mut out, code(0b1100_0101, 8), 8); // length code 285: 258 bytes
-        put(&mut out, 0, 5); // distance code 0: 1 byte back
-    }
-    put(&mut out, 0, 7); // end of block
-    put(&mut out, 0, 7); // pads to a byte boundary
-    // Adler-32 of n zeros: a = 1, b = n (mod 65521).
-    let adler = (((n % 65521) as u32) << 16) | 1;
-    out.extend_from_slice(&adler.to_be_bytes());
-    out
-}
 
 /// Writes the sample frame as a PNG to `path` with the chunk `kind` right after its header:
 /// `head`, then `fill` repeated `count` times, written in pieces.
@@ -138,7 +94,13 @@ fn ancillary_png_chunks_stay_within_the_memory_budget() {
         write_png_with_chunk(&path, kind, &head, fill, count);
         let (code, stderr, peak) = peak_memory(
             "32M",
-            &["features", path.to_str().unwrap(), "--json", "--backend", "cpu"],
+            &[
+                "features",
+                path.to_str().unwrap(),
+                "--json",
+                "--backend",
+                "cpu",
+            ],
         );
         assert!(
             peak < budget,

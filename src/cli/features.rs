@@ -216,8 +216,9 @@ pub fn output(args: &Args, m: &Measurement) -> anyhow::Result<Map<String, Value>
             )?;
             features.insert("tahri".into(), tahri_json(&f, &reference));
             if let Some(plane) = plane {
-                let l = TahriFeatures::interaction(&normalized, &reference, &plane)
-                    .with_context(|| format!("{name}: Tahri-Chaumette interaction{principal_given}"))?;
+                let l = TahriFeatures::interaction(&normalized, &reference, &plane).with_context(
+                    || format!("{name}: Tahri-Chaumette interaction{principal_given}"),
+                )?;
                 check_finite(
                     "--focal/--depth/--plane",
                     "Tahri-Chaumette interaction matrix",

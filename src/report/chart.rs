@@ -559,7 +559,8 @@ fn write_both(
         move |reason: String| ChartError { path, reason }
     };
     let mut pixels = vec![0u8; size.0 as usize * size.1 as usize * 3];
-    draw_png(BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area()).map_err(fail(png))?;
+    draw_png(BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area())
+        .map_err(fail(png))?;
     let image = image::RgbImage::from_raw(size.0, size.1, pixels)
         .ok_or_else(|| fail(png)("the bitmap has the wrong size".into()))?;
     image
@@ -580,7 +581,13 @@ pub fn write_figure(f: &Figure, dir: &Path, stem: &str) -> Result<std::path::Pat
     let size = figure_size(f);
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    write_both(&png, &svg, size, |a| draw_figure(a, f), |a| draw_figure(a, f))?;
+    write_both(
+        &png,
+        &svg,
+        size,
+        |a| draw_figure(a, f),
+        |a| draw_figure(a, f),
+    )?;
     Ok(png)
 }
 

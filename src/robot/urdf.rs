@@ -762,7 +762,11 @@ mod tests {
     #[test]
     fn an_axis_whose_length_overflows_is_refused() {
         for axis in ["1e308 1e308 0", "1.7e308 0 1.7e308", "-1e200 1e200 1e200"] {
-            let xml = arm("").replacen(r#"<axis xyz="0 0 1"/>"#, &format!(r#"<axis xyz="{axis}"/>"#), 1);
+            let xml = arm("").replacen(
+                r#"<axis xyz="0 0 1"/>"#,
+                &format!(r#"<axis xyz="{axis}"/>"#),
+                1,
+            );
             let p = problem(&xml, "a", "c");
             assert!(
                 matches!(p, UrdfProblem::BadJointValue { ref what, .. } if what.contains("overflows")),

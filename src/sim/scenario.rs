@@ -988,7 +988,8 @@ mod tests {
         // deserialiser).
         let v: Result<PoseSpec, _> = toml::from_str("position = [1.0, 2.0, 3.0, 4.0]");
         assert!(v.unwrap_err().to_string().contains("exactly 3 numbers"));
-        let v: Result<OccluderSpec, _> = toml::from_str("gray = 1\nvertices = [[0.0, 0.0, 0.0], [1.0, 1.0]]");
+        let v: Result<OccluderSpec, _> =
+            toml::from_str("gray = 1\nvertices = [[0.0, 0.0, 0.0], [1.0, 1.0]]");
         assert!(v.unwrap_err().to_string().contains("exactly 3 numbers"));
     }
 
@@ -999,7 +1000,10 @@ mod tests {
         let e = refusal("name = \"task1\"", &format!("name = \"{name}\""));
         assert!(t0.elapsed().as_secs() < 5);
         assert!(e.contains("key `name`"), "{e}");
-        assert!(e.contains("(900000 bytes): must be at most 200 bytes"), "{e}");
+        assert!(
+            e.contains("(900000 bytes): must be at most 200 bytes"),
+            "{e}"
+        );
         assert!(e.len() < 300, "{} bytes", e.len());
     }
 
@@ -1007,7 +1011,10 @@ mod tests {
     fn a_focal_length_below_a_pixel_is_refused_by_its_key() {
         // Before: "teaching failed at the taught pose: ... a single gray level", naming nothing.
         let e = refusal("focal = 1081.0", "focal = 1e-9");
-        assert!(e.contains("key `camera.focal` = 0.000000001: must be in [1, 1e6] pixels"), "{e}");
+        assert!(
+            e.contains("key `camera.focal` = 0.000000001: must be in [1, 1e6] pixels"),
+            "{e}"
+        );
     }
 
     #[cfg(unix)]
@@ -1017,7 +1024,10 @@ mod tests {
         let looped = dir.path().join("loop.toml");
         std::os::unix::fs::symlink(&looped, &looped).unwrap();
         let e = crate::error_chain(&Scenario::load(looped.to_str().unwrap()).unwrap_err());
-        assert!(e.contains("loop.toml") && e.contains("symbolic links"), "{e}");
+        assert!(
+            e.contains("loop.toml") && e.contains("symbolic links"),
+            "{e}"
+        );
         let fifo = dir.path().join("fifo.toml");
         rustix::fs::mkfifoat(rustix::fs::CWD, &fifo, rustix::fs::Mode::RUSR).unwrap();
         let e = crate::error_chain(&Scenario::load(fifo.to_str().unwrap()).unwrap_err());

@@ -126,7 +126,9 @@ fn decode(
         budget.decoder_limits()
     });
     let decoder = reader.into_decoder().map_err(|e| match e {
-        ImageError::Limits(l) if png && l.kind() == image::error::LimitErrorKind::InsufficientMemory => {
+        ImageError::Limits(l)
+            if png && l.kind() == image::error::LimitErrorKind::InsufficientMemory =>
+        {
             LoadError::TooLarge {
                 path: name.to_string(),
                 reason: format!(
