@@ -50,6 +50,8 @@ fn peak_memory(budget: &str, args: &[&str]) -> (Option<i32>, String, u64) {
     use std::os::unix::process::ExitStatusExt;
     let dir = tempfile::tempdir().unwrap();
     let err_path = dir.path().join("stderr");
+    // Waited for by `wait4` below, which `Child::wait` cannot replace (it gives no rusage).
+    #[allow(clippy::zombie_processes)]
     let child = Command::new(env!("CARGO_BIN_EXE_ibvs"))
         .args(args)
         .env("IBVS_MEMORY_BUDGET", budget)
@@ -81,7 +83,8 @@ fn ancillary_png_chunks_stay_within_the_memory_budget() {
     let with = |head: &[u8]| [head, &bomb].concat();
     let big = 20 << 20;
     // (chunk, its head, filler byte and count, whether the frame decodes)
-    let cases: [(&[u8; 4], Vec<u8>, u8, usize, bool); 5] = [
+    type Case = (&'static [u8; 4], Vec<u8>, u8, usize, bool);
+    let cases: [Case; 5] = [
         (b"iCCP", with(b"icc\0\0"), 0, 0, true),
         (b"zTXt", with(b"Comment\0\0"), 0, 0, true),
         (b"iTXt", with(b"Comment\0\x01\0en\0\0"), 0, 0, true),
