@@ -387,12 +387,14 @@ fn fifos_named_as_inputs_are_refused_by_kind_without_blocking() {
     mkfifo(&fifo);
     let f = fifo.to_str().unwrap();
     let want = "is a FIFO (named pipe), not a regular file; it was not read";
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
     for args in [
         vec!["features", f],
-        vec!["preprocess", f, "--out", "/nonexistent/never"],
+        vec!["preprocess", f, "--out", o],
         vec!["robot", "info", "--urdf", f],
         vec!["scenario", "check", f],
-        vec!["run", f, "--out", "/nonexistent/never"],
+        vec!["run", f, "--out", o],
     ] {
         let r = quick(&args);
         r.refused_with(want);
@@ -407,6 +409,7 @@ fn fifos_named_as_inputs_are_refused_by_kind_without_blocking() {
     let r = quick(&["scenario", "check", &path]);
     r.refused_with(want);
     assert!(r.stderr.contains("key `robot.urdf`"), "{}", r.stderr);
+    assert!(!out.exists(), "nothing written");
 }
 
 #[test]
