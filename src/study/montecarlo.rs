@@ -185,13 +185,8 @@ impl StudyConfig {
                 &format!("a study makes at most {MAX_RUNS} runs"),
             ));
         }
-        let budget =
-            crate::vision::MemoryBudget::from_env().map_err(|e| StudyError::Parameter {
-                key: e.var.into(),
-                value: format!("{:?}", e.value),
-                reason: "is not a memory size: give bytes, or a number followed by K, M or G"
-                    .into(),
-            })?;
+        let budget = crate::vision::MemoryBudget::from_env()
+            .map_err(|e| StudyError::Measurement(e.to_string()))?;
         let needed = (runs as u64).saturating_mul(BYTES_PER_RUN);
         if needed > budget.bytes() {
             return Err(bad(
