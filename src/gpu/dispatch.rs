@@ -64,4 +64,3 @@ impl Dispatch {
         pass.dispatch_workgroups(self.groups.0, self.groups.1, frames);
     }
 }
-

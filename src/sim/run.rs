@@ -252,6 +252,7 @@ pub fn check(sc: &Scenario, extractor: &mut dyn FeatureExtractor) -> Result<(), 
     servo
         .teach(extractor, &taught_frame.image, &placement.q_taught)
         .map_err(|e| SimError::Teach {
+            file: file.clone(),
             source: Box::new(e),
         })?;
     let cam = fk(servo.chain(), &placement.q_initial, &file)?;
@@ -309,6 +310,7 @@ pub fn simulate(
     let taught = servo
         .teach(extractor, &taught_frame.image, &q_taught)
         .map_err(|e| SimError::Teach {
+            file: file.clone(),
             source: Box::new(e),
         })?;
     let (desired, taught_depth) = (taught.features, taught.depth);

@@ -316,6 +316,7 @@ pub(crate) fn setup(sc: &Scenario) -> Result<Setup, SimError> {
         ),
     };
     let servo = builder.build().map_err(|e| SimError::Teach {
+        file: file.clone(),
         source: Box::new(e),
     })?;
     Ok(Setup {

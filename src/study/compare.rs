@@ -287,7 +287,7 @@ pub fn compare_plots(
         width: 1000,
         row_height: 760,
     };
-    chart::write_figure(&f, dir, "views").map_err(|e| plot_error(dir, "views", e))?;
+    chart::write_figure(&f, dir, "views").map_err(plot_error)?;
     Ok(vec![(
         "views",
         "Corners (joined in contour order) and moment centroids of the taught view and of the \

@@ -22,10 +22,11 @@ fn rgb(c: (u8, u8, u8)) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-pub(super) fn plot_error(dir: &Path, stem: &str, e: impl ToString) -> StudyError {
+/// A chart's failure, naming its file once.
+pub(super) fn plot_error(e: chart::ChartError) -> StudyError {
     StudyError::Plot {
-        path: dir.join(format!("{stem}.png")),
-        reason: e.to_string(),
+        path: e.path,
+        reason: e.reason,
     }
 }
 
@@ -63,7 +64,7 @@ pub fn bars(
     };
     chart::write_bars(&b, dir, stem)
         .map(|_| ())
-        .map_err(|e| plot_error(dir, stem, e))
+        .map_err(plot_error)
 }
 
 /// Empirical distribution curves `dir/stem.{png,svg}`: for each series, the percentage of its
@@ -121,7 +122,7 @@ pub fn cdf(
     };
     chart::write_figure(&f, dir, stem)
         .map(|_| ())
-        .map_err(|e| plot_error(dir, stem, e))
+        .map_err(plot_error)
 }
 
 /// Writes `report.html` into `dir`: the Markdown report `md` as a page, then `plots`.

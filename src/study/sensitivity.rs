@@ -541,7 +541,7 @@ pub fn sensitivity_plots(
             width: 1400,
             row_height: 560,
         };
-        chart::write_figure(&f, dir, stem).map_err(|e| plot_error(dir, stem, e))?;
+        chart::write_figure(&f, dir, stem).map_err(plot_error)?;
         out.push((
             stem,
             format!(

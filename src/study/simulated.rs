@@ -91,7 +91,7 @@ fn simulate_quietly(
     simulate(sc, ex.as_mut(), &opts, &mut |_, _, _| {}).map_err(|e| {
         let not_applicable = matches!(
             &e,
-            SimError::Teach { source }
+            SimError::Teach { source, .. }
                 if matches!(**source, ServoError::Control(ControlError::NotApplicable { .. }))
         );
         let category = if not_applicable {
