@@ -209,8 +209,11 @@ fn image_corpus() -> Vec<Vec<u8>> {
     for format in [
         image::ImageFormat::Png,
         image::ImageFormat::Pnm,
+        #[cfg(feature = "bmp")]
         image::ImageFormat::Bmp,
+        #[cfg(feature = "jpeg")]
         image::ImageFormat::Jpeg,
+        #[cfg(feature = "tiff")]
         image::ImageFormat::Tiff,
     ] {
         let mut bytes = std::io::Cursor::new(Vec::new());

@@ -87,21 +87,41 @@ pub fn decode_gray(bytes: &[u8], name: &str, budget: MemoryBudget) -> Result<Gra
     decode(Cursor::new(bytes), format, name, budget)
 }
 
+/// The formats this build decodes (PNG and PNM always; the others by cargo feature).
+const SUPPORTED: &[(ImageFormat, &str)] = &[
+    (ImageFormat::Png, "PNG"),
+    (ImageFormat::Pnm, "PNM"),
+    #[cfg(feature = "bmp")]
+    (ImageFormat::Bmp, "BMP"),
+    #[cfg(feature = "jpeg")]
+    (ImageFormat::Jpeg, "JPEG"),
+    #[cfg(feature = "tiff")]
+    (ImageFormat::Tiff, "TIFF"),
+];
+
 /// The format the first bytes announce.
 fn recognise(head: &[u8], name: &str) -> Result<ImageFormat, LoadError> {
-    let unsupported = || LoadError::Unsupported {
-        path: name.to_string(),
-        reason: "the content is not PNG, PNM, BMP, JPEG or TIFF".into(),
-    };
+    let built = SUPPORTED
+        .iter()
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>()
+        .join(", ");
     match image::guess_format(head) {
-        Ok(
-            f @ (ImageFormat::Png
-            | ImageFormat::Pnm
-            | ImageFormat::Bmp
-            | ImageFormat::Jpeg
-            | ImageFormat::Tiff),
-        ) => Ok(f),
-        _ => Err(unsupported()),
+        Ok(f) if SUPPORTED.iter().any(|(s, _)| *s == f) => Ok(f),
+        Ok(f) if [ImageFormat::Bmp, ImageFormat::Jpeg, ImageFormat::Tiff].contains(&f) => {
+            Err(LoadError::Unsupported {
+                path: name.to_string(),
+                reason: format!(
+                    "it is {}, and this build of ibvs reads only {built} (cargo features `jpeg`, \
+                     `tiff`, `bmp` add the others)",
+                    f.extensions_str().first().copied().unwrap_or("?").to_uppercase()
+                ),
+            })
+        }
+        _ => Err(LoadError::Unsupported {
+            path: name.to_string(),
+            reason: format!("the content is not {built}"),
+        }),
     }
 }
 
