@@ -42,6 +42,11 @@ fn benches(c: &mut Criterion) {
                 morph.apply::<Min>(&d, &mut e);
             })
         });
+        // The closing as the pipeline runs it (one sweep through the decomposition).
+        let name = format!("fast close r=10 640x480 {} (baseline isa)", scheme.name());
+        c.bench_function(&name, |b| {
+            b.iter(|| morph.close(black_box(img.as_raw()), &mut d, &mut e, &mut ()))
+        });
     }
 }
 

@@ -5,6 +5,9 @@
 #
 # Usage: benches/opencv_compare.sh
 #   environment: FRAMES=200 WIDTH=640 HEIGHT=480 CORE=0 REPEATS=3 PROFILE=release
+#   THREADS=1: with THREADS=N, both sides run N threads (OpenCV's cv2.setNumThreads(N), ibvs
+#   stream --threads N) pinned to the cores CORES (default: CORE alone for one thread, 0..N-1
+#   otherwise).
 #   VENV=<dir> reuses a virtual environment that already has opencv-python-headless and numpy;
 #   IBVS_BIN=<path> times that binary instead of building one.
 # Both sides are timed in CPU time (process time of the Python process with one OpenCV thread;
@@ -19,6 +22,8 @@ WIDTH=${WIDTH:-640}
 HEIGHT=${HEIGHT:-480}
 CORE=${CORE:-0}
 REPEATS=${REPEATS:-3}
+THREADS=${THREADS:-1}
+if [ "$THREADS" = 1 ]; then CORES=${CORES:-$CORE}; else CORES=${CORES:-$(seq -s, 0 $((THREADS - 1)))}; fi
 VENV=${VENV:-$ROOT/target/opencv-bench-venv}
 
 if [ ! -x "$VENV/bin/python" ]; then
@@ -44,9 +49,10 @@ import json, os, resource, subprocess, sys, time
 import numpy as np
 import cv2
 
-frames_n, w, h, core, repeats = (int(x) for x in sys.argv[1:6])
-binary, work = sys.argv[6], sys.argv[7]
-cv2.setNumThreads(1)
+frames_n, w, h, threads, repeats = (int(x) for x in sys.argv[1:6])
+binary, work, cores = sys.argv[6], sys.argv[7], sys.argv[8]
+core_set = {int(c) for c in cores.split(",")}
+cv2.setNumThreads(threads)
 
 # Frames: a dark ellipse moving over an uneven, noisy background with speckles.
 rng = np.random.default_rng(2026)
@@ -93,7 +99,7 @@ def pipeline_exact(img):
     m = cv2.morphologyEx(b, cv2.MORPH_OPEN, K2)
     return t, cv2.moments(m, binaryImage=True)
 
-os.sched_setaffinity(0, {core})
+os.sched_setaffinity(0, core_set)
 def best_ms(fn):
     """Best of `repeats` runs over all frames: (CPU ms per frame, wall ms per frame)."""
     cpu, wall = float("inf"), float("inf")
@@ -117,8 +123,8 @@ for _ in range(repeats):
     with open(path, "rb") as fin:
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        p = subprocess.run(["taskset", "-c", str(core), binary, "stream", "--backend", "cpu",
-                            "--width", str(w), "--height", str(h)],
+        p = subprocess.run(["taskset", "-c", cores, binary, "stream", "--backend", "cpu",
+                            "--width", str(w), "--height", str(h), "--threads", str(threads)],
                            stdin=fin, capture_output=True, check=True)
         wall = (time.perf_counter() - t0) / frames_n * 1e3
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -134,7 +140,7 @@ for fr, line in zip(frames, lines):
             and int(m["m10"]) == j["moments"]["m10"] and int(m["m01"]) == j["moments"]["m01"]):
         agree += 1
 
-print(f"frames: {frames_n} of {w}x{h}, core {core}, best of {repeats}; ms per frame (CPU / wall)")
+print(f"frames: {frames_n} of {w}x{h}, {threads} thread(s) on cores {cores}, best of {repeats}; ms per frame (CPU / wall)")
 print(f"cpu: {open('/proc/cpuinfo').read().split('model name')[1].split(':')[1].splitlines()[0].strip()}")
 row = lambda name, v: print(f"{name:44s} {v[0]:8.3f} / {v[1]:8.3f}")
 row(f"opencv {cv2.__version__} closing only", ocv_close)
@@ -147,4 +153,4 @@ print(f"ratio, CPU time (faster OpenCV pipeline / ibvs): {ocv / ibvs_cpu:6.2f}x"
 print(f"ratio, wall time (faster OpenCV pipeline / ibvs): {min(ocv_fast[1], ocv_exact[1]) / ibvs_wall:6.2f}x")
 PYEOF
 
-"$PY" "$WORK/bench.py" "$FRAMES" "$WIDTH" "$HEIGHT" "$CORE" "$REPEATS" "$BIN" "$WORK"
+"$PY" "$WORK/bench.py" "$FRAMES" "$WIDTH" "$HEIGHT" "$THREADS" "$REPEATS" "$BIN" "$WORK" "$CORES"

@@ -212,6 +212,22 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Frames cut into several column tiles and bands by the decomposed closing (tiles of at
+    /// most 1024 columns, bands of 16 rows), widths no multiple of 64, heights around the band
+    /// size and the disk's reach.
+    #[test]
+    fn fast_equals_reference_on_tiled_frames(
+        w in 1000u32..=2200, h in 1u32..=45, r in 7u32..=12,
+        kind in kinds(), seed in any::<u64>(),
+    ) {
+        let params = Params { radius: r, ..Params::default() };
+        check(&frame(w, h, kind, seed), params, Isa::detect())?;
+    }
+}
+
 /// Held-out camera-size frames with the thesis' parameters (r = 10, rs = 2).
 #[test]
 fn fast_equals_reference_on_held_out_640x480_frames() {

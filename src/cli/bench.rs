@@ -270,10 +270,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 }
                 (isa, closing) = (Some(fast.isa().name()), Some(fast.closing().name()));
                 let st = fast.stage_times(&frames[0], args.frames)?;
-                let st = st
+                let mut st: Vec<(String, f64)> = st
                     .into_iter()
                     .map(|(n, d)| (n.to_string(), ms(d)))
                     .collect();
+                // Not a stage of its own (the first stage includes it), but the figure the
+                // closing's kernels are judged by.
+                let alone = fast.closing_time(&frames[0], args.frames)?;
+                st.push(("(closing alone)".to_string(), ms(alone)));
                 (Box::new(fast), None, st)
             }
         };

@@ -10,9 +10,10 @@
 //! the operation's identity (0 for max, 255 for min), so rows are padded and rows outside the
 //! image are skipped.
 //!
-//! [`DiskMorph`] runs this scheme by default, or the disk's exact decomposition
-//! ([`super::decomposed`]) on request ([`MorphScheme`]); both give the same result.
+//! [`DiskMorph`] runs the disk's exact decomposition ([`super::decomposed`]) by default where
+//! the table has the radius, or this scheme ([`MorphScheme`]); both give the same result.
 
+pub use super::decomposed::ClosedRows;
 use super::decomposed::DecomposedMorph;
 use crate::vision::closing::effective_radius;
 use crate::vision::decompose::disk_decomposition;
@@ -123,12 +124,14 @@ enum Scheme {
 /// How a [`DiskMorph`] forms the disk.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MorphScheme {
-    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows. The default:
-    /// on the machines measured it was the faster of the two at r = 10 (`benches/RESULTS.md`).
-    #[default]
+    /// The union of chords: a sparse table per row, then the `2r + 1` chord rows.
     Chords,
     /// The Minkowski-sum decomposition of [`crate::vision::decompose`] (20 operations per pixel
-    /// and pass at r = 10), where it has one for the radius; the chords elsewhere.
+    /// and pass at r = 10, in 6 fused steps of 36 reads), run in bands of rows, the closing in
+    /// one sweep; where it has one for the radius, the chords elsewhere. The default: at
+    /// r = 10 on 640x480 frames it was the faster of the two (0.31 against 0.34 ms for the
+    /// closing, AMD Zen 3 with AVX2, `benches/RESULTS.md`).
+    #[default]
     Decomposed,
 }
 
@@ -196,6 +199,29 @@ impl DiskMorph {
         match &mut self.scheme {
             Scheme::Chords(m) => m.apply::<L>(src, dst),
             Scheme::Decomposed(m) => m.apply::<L>(src, dst),
+        }
+    }
+
+    /// The closing (dilation, then erosion) of `src` into `dst` (all `width x height`).
+    /// `rows.rows(img, closed)` is called on every part of the closed frame once, with the same part
+    /// of `src`: through the decomposition, band by band as the sweep leaves it (the dilated
+    /// frame is never written and `dilated` is left alone); with the chords, once on the whole
+    /// frame after the two passes, through `dilated`.
+    #[inline(always)]
+    pub fn close(
+        &mut self,
+        src: &[u8],
+        dilated: &mut [u8],
+        dst: &mut [u8],
+        rows: &mut impl ClosedRows,
+    ) {
+        match &mut self.scheme {
+            Scheme::Chords(m) => {
+                m.apply::<Max>(src, dilated);
+                m.apply::<Min>(dilated, dst);
+                rows.rows(src, dst);
+            }
+            Scheme::Decomposed(m) => m.close(src, dst, rows),
         }
     }
 }

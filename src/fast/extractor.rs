@@ -1,7 +1,7 @@
 //! [`FastExtractor`]: the fast CPU front end, made once per frame size, bit-exact with
 //! [`crate::vision::ReferenceExtractor`].
 
-use super::closing::{DiskMorph, Max, Min, MorphScheme};
+use super::closing::{DiskMorph, MorphScheme};
 use super::gain::{SumHistogram, gain_table};
 use super::mask::BitMask;
 use super::moments::PowerSumTable;
@@ -175,6 +175,8 @@ struct Outcome {
 /// Marks the end of each stage of [`run_frame`]: a no-op, or the clock of
 /// [`FastExtractor::stage_times`].
 trait Clock {
+    /// Stop after the closing, run without the histogram ([`FastExtractor::closing_time`]).
+    const CLOSING_ONLY: bool = false;
     fn mark(&mut self, stage: &'static str);
 }
 
@@ -200,11 +202,21 @@ impl Clock for StageClock {
     }
 }
 
-/// The stages [`FastExtractor::stage_times`] reports, in order.
-pub const STAGES: [&str; 7] = [
-    "closing: dilate",
-    "closing: erode",
-    "histogram of I + C, pixel sum",
+/// [`StageClock`] for the closing alone.
+struct ClosingClock(StageClock);
+
+impl Clock for ClosingClock {
+    const CLOSING_ONLY: bool = true;
+    fn mark(&mut self, stage: &'static str) {
+        self.0.mark(stage);
+    }
+}
+
+/// The stages [`FastExtractor::stage_times`] reports, in order. The first is one sweep: the
+/// closing hands its rows to the histogram as they leave it (see
+/// [`FastExtractor::closing_time`] for the closing alone).
+pub const STAGES: [&str; 5] = [
+    "closing, histogram of I + C, pixel sum",
     "gain table, otsu",
     "binarize",
     "speckle opening",
@@ -219,19 +231,25 @@ fn run_frame<C: Clock>(
     params: &Params,
     px: &[u8],
     clock: &mut C,
-) -> Result<Outcome, VisionError> {
-    b.close.apply::<Max>(px, &mut b.dilated);
+) -> Result<Option<Outcome>, VisionError> {
+    if C::CLOSING_ONLY {
+        b.close.close(px, &mut b.dilated, &mut b.closed, &mut ());
+        clock.mark("closing alone");
+        return Ok(None);
+    }
+    // The histogram of I + C and the pixel sum are taken from the closed rows as the closing
+    // hands them over, while they are in cache.
+    b.hist.begin();
+    b.close
+        .close(px, &mut b.dilated, &mut b.closed, &mut b.hist);
+    let sum = b.hist.finish();
     clock.mark(STAGES[0]);
-    b.close.apply::<Min>(&b.dilated, &mut b.closed);
-    clock.mark(STAGES[1]);
-    let sum = b.hist.count(px, &b.closed);
-    clock.mark(STAGES[2]);
     let gain = gain_table(sum, px.len() as u64)?;
     let threshold = otsu_threshold(&b.hist.enhanced(&gain))?;
     let limit = object_limit(&gain, threshold);
-    clock.mark(STAGES[3]);
+    clock.mark(STAGES[1]);
     binarize_bits(px, &b.closed, limit, params.polarity, &mut b.binary);
-    clock.mark(STAGES[4]);
+    clock.mark(STAGES[2]);
     if params.speckle_radius == 0 {
         b.mask.words_mut().copy_from_slice(b.binary.words());
     } else {
@@ -240,14 +258,14 @@ fn run_frame<C: Clock>(
             Speckle::Chords(c) => c.open(&b.binary, &mut b.eroded, &mut b.mask),
         }
     }
-    clock.mark(STAGES[5]);
+    clock.mark(STAGES[3]);
     let moments = b.power_sums.moments(&b.mask);
-    clock.mark(STAGES[6]);
-    Ok(Outcome {
+    clock.mark(STAGES[4]);
+    Ok(Some(Outcome {
         gain,
         threshold,
         moments,
-    })
+    }))
 }
 
 /// [`run_frame`] compiled for AVX2.
@@ -261,7 +279,7 @@ unsafe fn run_frame_avx2<C: Clock>(
     params: &Params,
     px: &[u8],
     clock: &mut C,
-) -> Result<Outcome, VisionError> {
+) -> Result<Option<Outcome>, VisionError> {
     run_frame(b, params, px, clock)
 }
 
@@ -278,7 +296,7 @@ unsafe fn run_frame_avx512<C: Clock>(
     params: &Params,
     px: &[u8],
     clock: &mut C,
-) -> Result<Outcome, VisionError> {
+) -> Result<Option<Outcome>, VisionError> {
     run_frame(b, params, px, clock)
 }
 
@@ -294,11 +312,11 @@ unsafe fn run_frame_neon<C: Clock>(
     params: &Params,
     px: &[u8],
     clock: &mut C,
-) -> Result<Outcome, VisionError> {
+) -> Result<Option<Outcome>, VisionError> {
     run_frame(b, params, px, clock)
 }
 
-/// The fast CPU front end (docs/reference.md 2): closing by the union of chords, fused gain and
+/// The fast CPU front end (docs/reference.md 2): closing through the disk's decomposition in one sweep (or the union of chords), fused gain and
 /// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
 ///
 /// Made once per frame size (a frame of another size re-sizes the buffers once); in steady state
@@ -394,7 +412,7 @@ impl FastExtractor {
         height: u32,
         px: &[u8],
         clock: &mut C,
-    ) -> Result<(Outcome, &Buffers), VisionError> {
+    ) -> Result<(Option<Outcome>, &Buffers), VisionError> {
         check_size(width, height)?;
         let expected = width as usize * height as usize;
         if px.len() != expected {
@@ -431,6 +449,7 @@ impl FastExtractor {
         pixels: &[u8],
     ) -> Result<FrameResult, VisionError> {
         let (out, _) = self.run(width, height, pixels, &mut NoClock)?;
+        let out = complete(out);
         Ok(FrameResult {
             sum: out.gain.sum,
             threshold: out.threshold,
@@ -462,6 +481,30 @@ impl FastExtractor {
             })
             .collect())
     }
+
+    /// The best time of the closing alone (dilation and erosion, in one sweep for the
+    /// decomposition, without the histogram the pipeline takes from it) over `reps` runs.
+    pub fn closing_time(
+        &mut self,
+        frame: &GrayImage,
+        reps: usize,
+    ) -> Result<Duration, VisionError> {
+        let mut best = Duration::MAX;
+        for _ in 0..reps.max(1) {
+            let mut clock = ClosingClock(StageClock {
+                last: Instant::now(),
+                times: Vec::with_capacity(1),
+            });
+            self.run(frame.width(), frame.height(), frame.as_raw(), &mut clock)?;
+            best = best.min(clock.0.times[0].1);
+        }
+        Ok(best)
+    }
+}
+
+/// The outcome of a whole frame (only [`ClosingClock`] stops before the end).
+fn complete(out: Option<Outcome>) -> Outcome {
+    out.unwrap_or_else(|| unreachable!("only the closing clock stops after the closing"))
 }
 
 impl FeatureExtractor for FastExtractor {
@@ -475,6 +518,7 @@ impl FeatureExtractor for FastExtractor {
 
     fn stages(&mut self, frame: &GrayImage) -> Result<Stages, VisionError> {
         let (out, b) = self.run(frame.width(), frame.height(), frame.as_raw(), &mut NoClock)?;
+        let out = complete(out);
         let (w, h) = (frame.width(), frame.height());
         let closed =
             GrayImage::from_raw(w, h, b.closed.clone()).ok_or(VisionError::EmptyImage {

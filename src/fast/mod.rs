@@ -19,7 +19,7 @@ pub(crate) mod moments;
 pub(crate) mod otsu;
 pub(crate) mod speckle;
 
-pub use closing::{DiskMorph, Lattice, Max, Min, MorphScheme};
+pub use closing::{ClosedRows, DiskMorph, Lattice, Max, Min, MorphScheme};
 pub use extractor::{FastExtractor, Isa, STAGES, UnsupportedIsa};
 pub use gain::gain_table;
 pub use mask::BitMask;
