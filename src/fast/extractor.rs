@@ -316,8 +316,9 @@ unsafe fn run_frame_neon<C: Clock>(
     run_frame(b, params, px, clock)
 }
 
-/// The fast CPU front end (docs/reference.md 2): closing through the disk's decomposition in one sweep (or the union of chords), fused gain and
-/// histogram, Otsu's exact threshold, bit-packed mask and opening, moments from runs.
+/// The fast CPU front end (docs/reference.md 2): the closing through the disk's decomposition in
+/// one sweep (or the union of chords) with the histogram taken from its rows, fused gain, Otsu's
+/// exact threshold, bit-packed mask and opening, moments from runs.
 ///
 /// Made once per frame size (a frame of another size re-sizes the buffers once); in steady state
 /// a frame allocates nothing. Its outputs equal [`crate::vision::ReferenceExtractor`]'s exactly.
