@@ -15,38 +15,10 @@
 
 pub use super::decomposed::ClosedRows;
 use super::decomposed::DecomposedMorph;
+use super::lattice::{Lattice, Max, Min};
 use crate::vision::closing::effective_radius;
 use crate::vision::decompose::disk_decomposition;
 use crate::vision::disk_half_widths;
-
-/// A lattice operation on u8 (max for dilation, min for erosion) and its identity element.
-pub trait Lattice {
-    /// The identity: `op(ID, x) = x` (the border padding).
-    const ID: u8;
-    /// The binary operation.
-    fn op(a: u8, b: u8) -> u8;
-}
-
-/// Maximum (dilation); pads with 0.
-pub struct Max;
-/// Minimum (erosion); pads with 255.
-pub struct Min;
-
-impl Lattice for Max {
-    const ID: u8 = 0;
-    #[inline(always)]
-    fn op(a: u8, b: u8) -> u8 {
-        a.max(b)
-    }
-}
-
-impl Lattice for Min {
-    const ID: u8 = 255;
-    #[inline(always)]
-    fn op(a: u8, b: u8) -> u8 {
-        a.min(b)
-    }
-}
 
 /// `out[i] = op(a[i], b[i])` over whole rows (vectorized by the compiler).
 #[inline(always)]

@@ -31,7 +31,7 @@
 //! rows, so the dilated frame never exists in full; each band of closed rows is handed to the
 //! caller while it is still in cache.
 
-use super::closing::{Lattice, Max, Min};
+use super::lattice::{Lattice, Max, Min};
 use crate::vision::decompose::{Decomposition, Factor};
 
 /// Output rows per band. Measured on a 640x480 frame (AMD Zen 3, AVX2, `benches/RESULTS.md`):

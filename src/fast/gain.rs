@@ -168,7 +168,7 @@ impl SumHistogram {
 }
 
 /// The histogram taken from the closing's rows as they leave it.
-impl super::closing::ClosedRows for SumHistogram {
+impl super::decomposed::ClosedRows for SumHistogram {
     #[inline(always)]
     fn rows(&mut self, img: &[u8], closed: &[u8]) {
         self.add(img, closed);

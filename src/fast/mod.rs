@@ -14,14 +14,16 @@ pub(crate) mod closing;
 pub(crate) mod decomposed;
 pub(crate) mod extractor;
 pub(crate) mod gain;
+pub(crate) mod lattice;
 pub(crate) mod mask;
 pub(crate) mod moments;
 pub(crate) mod otsu;
 pub(crate) mod speckle;
 
-pub use closing::{ClosedRows, DiskMorph, Lattice, Max, Min, MorphScheme};
+pub use closing::{ClosedRows, DiskMorph, MorphScheme};
 pub use extractor::{FastExtractor, Isa, STAGES, UnsupportedIsa};
 pub use gain::gain_table;
+pub use lattice::{Lattice, Max, Min};
 pub use mask::BitMask;
 pub use moments::{moments_of_bits, prefix_power_sums};
 pub use otsu::object_limit;
