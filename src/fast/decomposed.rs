@@ -382,7 +382,7 @@ pub(crate) trait Fill {
     fn fill(&mut self, z0: usize, z1: usize, rows: &mut [u8]);
 }
 
-/// Receives the closed frame part by part ([`DecomposedMorph::close`]).
+/// Receives the closed frame part by part, as [`crate::fast::DiskMorph::close`] hands it over.
 pub trait ClosedRows {
     /// `img` and `closed`: the same pixels of the frame and of its closing.
     fn rows(&mut self, img: &[u8], closed: &[u8]);
