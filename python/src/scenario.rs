@@ -20,6 +20,7 @@ pub struct Scenario {
     scene: Scene,
     q_taught: Vec<f64>,
     q_initial: Vec<f64>,
+    symmetry: u32,
 }
 
 /// The built-in scenarios' names.
@@ -58,6 +59,7 @@ impl Scenario {
                 scene: s.scene,
                 q_taught: s.q_taught,
                 q_initial: s.q_initial,
+                symmetry: s.target_symmetry,
                 sc,
                 source,
             })
@@ -193,6 +195,13 @@ impl Scenario {
             .map(|p| vec![p.x, p.y, p.z])
             .collect();
         PyArray2::from_vec2(py, &rows).expect("rows of three")
+    }
+
+    /// The order of the target's rotational symmetry about its normal (1: none): the
+    /// camera poses turned by 360/n degrees about it see the taught image too.
+    #[getter]
+    fn target_symmetry(&self) -> u32 {
+        self.symmetry
     }
 
     /// The target's gray level.

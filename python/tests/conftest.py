@@ -45,7 +45,8 @@ def blob_frame(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
     v, u = np.mgrid[0:h, 0:w]
     bg = 150 + 60 * rng.random() * (u / w) + rng.normal(0, 6, (h, w))
     cu, cv = rng.uniform(0.3, 0.7) * w, rng.uniform(0.3, 0.7) * h
-    a, b = rng.uniform(0.08, 0.25) * w, rng.uniform(0.05, 0.2) * h
+    side = min(h, w)  # wider than the closing's disk (r <= 10), else the closing erases it
+    a, b = rng.uniform(0.15, 0.3) * side, rng.uniform(0.15, 0.3) * side
     th = rng.uniform(0, np.pi)
     x = (u - cu) * np.cos(th) + (v - cv) * np.sin(th)
     y = -(u - cu) * np.sin(th) + (v - cv) * np.cos(th)
@@ -57,5 +58,5 @@ def blob_frame(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
 @pytest.fixture(scope="session")
 def random_frames():
     rng = np.random.default_rng(24)
-    sizes = [(480, 640), (97, 131), (240, 320), (33, 500), (301, 17)]
+    sizes = [(480, 640), (97, 131), (240, 320), (100, 500), (301, 120)]
     return [blob_frame(rng, h, w) for (h, w) in sizes]

@@ -69,7 +69,7 @@ def test_undefined_features_are_feature_errors(fe):
     with pytest.raises(ibvs.FeatureError, match="alpha|orientation"):
         r.features()
     with pytest.raises(ValueError, match=r"^principal: "):
-        ibvs.FrontEnd("cpu").moments(frame()).features(principal=(float("nan"), 0.0))
+        fe.moments(frame()).features(principal=(float("nan"), 0.0))
 
 
 def test_bad_front_end_arguments():

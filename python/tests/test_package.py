@@ -1,0 +1,37 @@
+"""The package itself: the stubs name exactly what the native module exports."""
+
+import ast
+import pathlib
+
+import ibvs
+import ibvs._ibvs as native
+
+
+def stub_names():
+    tree = ast.parse((pathlib.Path(ibvs.__file__).with_name("__init__.pyi")).read_text())
+    names, members = set(), {}
+    for node in tree.body:
+        if isinstance(node, (ast.ClassDef, ast.FunctionDef)):
+            names.add(node.name)
+        if isinstance(node, ast.ClassDef):
+            members[node.name] = {
+                n.name if isinstance(n, ast.FunctionDef) else getattr(n.target, "id", None)
+                for n in node.body if isinstance(n, (ast.FunctionDef, ast.AnnAssign))
+            }
+    return names, members
+
+
+def test_stubs_match_the_module():
+    names, members = stub_names()
+    exported = {n for n in dir(native) if not n.startswith("_")}
+    assert names == exported
+    assert set(ibvs.__all__) - {"__version__"} == exported
+    for cls, stubbed in members.items():
+        real = {n for n in dir(getattr(native, cls)) if not n.startswith("_")}
+        real -= set(dir(Exception)) if issubclass(getattr(native, cls), BaseException) else set()
+        stubbed.discard("__init__")
+        assert stubbed == real, cls
+
+
+def test_py_typed_ships():
+    assert pathlib.Path(ibvs.__file__).with_name("py.typed").exists()
