@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 /// CPU path reads a numpy frame in place through `FastExtractor::extract_pixels`.
 pub enum Extractor {
     /// The fast CPU path.
-    Cpu(FastExtractor),
+    Cpu(Box<FastExtractor>),
     /// The GPU backend.
     Gpu(Box<GpuExtractor>),
     /// The plain CPU reference.
@@ -44,7 +44,7 @@ impl Extractor {
     /// The extractor as the library's trait object (for the servo and the simulator).
     pub fn as_dyn(&mut self) -> &mut dyn FeatureExtractor {
         match self {
-            Extractor::Cpu(e) => e,
+            Extractor::Cpu(e) => e.as_mut(),
             Extractor::Gpu(e) => e.as_mut(),
             Extractor::Reference(e) => e,
         }
@@ -85,7 +85,7 @@ pub fn open(kind: &str, params: Params, batch: usize) -> PyResult<(Extractor, Op
         let e = GpuExtractor::new(Arc::new(ctx), params, batch)?;
         Ok((Extractor::Gpu(Box::new(e)), Some(notice)))
     };
-    let cpu = || Extractor::Cpu(FastExtractor::with_params(params));
+    let cpu = || Extractor::Cpu(Box::new(FastExtractor::with_params(params)));
     match kind {
         "cpu" => Ok((cpu(), None)),
         "reference" => Ok((Extractor::Reference(ReferenceExtractor { params }), None)),
