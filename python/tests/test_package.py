@@ -35,3 +35,8 @@ def test_stubs_match_the_module():
 
 def test_py_typed_ships():
     assert pathlib.Path(ibvs.__file__).with_name("py.typed").exists()
+
+
+def test_the_module_is_built_for_the_stable_abi():
+    # One wheel for CPython >= 3.9: the extension is abi3 (`_ibvs.abi3.so`), not 3.x-specific.
+    assert pathlib.Path(native.__file__).name.startswith("_ibvs.abi3."), native.__file__
