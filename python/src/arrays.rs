@@ -127,7 +127,7 @@ pub fn vector(arg: &str, obj: &Bound<'_, PyAny>, names: &[&str]) -> PyResult<Vec
 }
 
 /// A 4x4 homogeneous rigid transform (rotation and translation; last row 0 0 0 1).
-pub fn pose(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<nalgebra::Isometry3<f64>> {
+pub fn pose(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<ibvs::nalgebra::Isometry3<f64>> {
     let rows: Vec<Vec<f64>> = obj.extract().map_err(|e| {
         arg_type(
             arg,
@@ -147,9 +147,9 @@ pub fn pose(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<nalgebra::Isometry3<f
     if rows.iter().flatten().any(|x| !x.is_finite()) {
         return Err(arg_value(arg, "an element is not a finite number"));
     }
-    let m = nalgebra::Matrix4::from_fn(|i, j| rows[i][j]);
+    let m = ibvs::nalgebra::Matrix4::from_fn(|i, j| rows[i][j]);
     let last = m.row(3);
-    if (last - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0))
+    if (last - ibvs::nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0))
         .abs()
         .max()
         > 1e-9
@@ -160,7 +160,7 @@ pub fn pose(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<nalgebra::Isometry3<f
         ));
     }
     let r = m.fixed_view::<3, 3>(0, 0).into_owned();
-    let orth = (r.transpose() * r - nalgebra::Matrix3::identity())
+    let orth = (r.transpose() * r - ibvs::nalgebra::Matrix3::identity())
         .abs()
         .max();
     if orth > 1e-6 || r.determinant() < 0.0 {
@@ -172,22 +172,28 @@ pub fn pose(arg: &str, obj: &Bound<'_, PyAny>) -> PyResult<nalgebra::Isometry3<f
             ),
         ));
     }
-    let rot = nalgebra::UnitQuaternion::from_matrix(&r);
-    let t = nalgebra::Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    Ok(nalgebra::Isometry3::from_parts(t, rot))
+    let rot = ibvs::nalgebra::UnitQuaternion::from_matrix(&r);
+    let t = ibvs::nalgebra::Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+    Ok(ibvs::nalgebra::Isometry3::from_parts(t, rot))
 }
 
 /// A 4x4 numpy array of a rigid transform.
 pub fn pose_array<'py>(
     py: Python<'py>,
-    iso: &nalgebra::Isometry3<f64>,
+    iso: &ibvs::nalgebra::Isometry3<f64>,
 ) -> Bound<'py, PyArray2<f64>> {
     let m = iso.to_homogeneous();
-    matrix_array(py, &nalgebra::DMatrix::from_fn(4, 4, |i, j| m[(i, j)]))
+    matrix_array(
+        py,
+        &ibvs::nalgebra::DMatrix::from_fn(4, 4, |i, j| m[(i, j)]),
+    )
 }
 
 /// A numpy array of a matrix (row-major copy).
-pub fn matrix_array<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+pub fn matrix_array<'py>(
+    py: Python<'py>,
+    m: &ibvs::nalgebra::DMatrix<f64>,
+) -> Bound<'py, PyArray2<f64>> {
     let rows: Vec<Vec<f64>> = (0..m.nrows())
         .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
         .collect();

@@ -4,9 +4,7 @@ use crate::arrays::{self, pose_array, vector_array};
 use crate::errors::{self, arg_value};
 use crate::frontend::{self, FrontEnd};
 use ibvs::robot::Chain;
-use ibvs::sim::render::{Scene, render};
-use ibvs::sim::run::{RunOptions, setup};
-use ibvs::sim::scenario::Source;
+use ibvs::sim::{Placement, RunOptions, Scene, render};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 
@@ -15,12 +13,9 @@ use pyo3::prelude::*;
 #[pyclass(frozen, module = "ibvs")]
 pub struct Scenario {
     pub(crate) sc: ibvs::Scenario,
-    pub(crate) source: Source,
     chain: Chain,
     scene: Scene,
-    q_taught: Vec<f64>,
-    q_initial: Vec<f64>,
-    symmetry: u32,
+    placement: Placement,
 }
 
 /// The built-in scenarios' names.
@@ -52,16 +47,14 @@ impl Scenario {
             .ok_or_else(|| arg_value("name_or_path", "the path is not valid UTF-8"))?
             .to_string();
         py.detach(move || {
-            let (sc, source) = ibvs::Scenario::load(&name)?;
-            let s = setup(&sc, &source)?;
+            let sc = ibvs::Scenario::load(&name)?;
+            let chain = sc.chain()?;
+            let placement = sc.place(&chain)?;
             Ok::<_, ibvs::SimError>(Scenario {
-                chain: s.servo.chain().clone(),
-                scene: s.scene,
-                q_taught: s.q_taught,
-                q_initial: s.q_initial,
-                symmetry: s.target_symmetry,
+                scene: Scene::from_scenario(&sc),
+                chain,
+                placement,
                 sc,
-                source,
             })
         })
         .map_err(|e| errors::sim(&e))
@@ -88,7 +81,7 @@ impl Scenario {
     /// Where it came from: the file, or "builtin:NAME".
     #[getter]
     fn source(&self) -> &str {
-        &self.source.label
+        &self.sc.source().label
     }
 
     /// The whole scenario as a dict (the TOML's tables and keys).
@@ -120,19 +113,14 @@ impl Scenario {
     /// calibration errors.
     #[getter]
     fn camera_model(&self) -> (f64, f64, f64) {
-        let (u0, v0) = self.sc.camera.principal();
-        let m = &self.sc.model;
-        (
-            self.sc.camera.focal * m.focal_scale,
-            u0 + m.principal_point_offset[0],
-            v0 + m.principal_point_offset[1],
-        )
+        let m = self.sc.camera_model();
+        (m.focal, m.u0, m.v0)
     }
 
     /// The robot's URDF text.
     #[getter]
     fn urdf(&self) -> PyResult<String> {
-        self.sc.urdf_text(&self.source).map_err(|e| errors::sim(&e))
+        self.sc.urdf_text().map_err(|e| errors::sim(&e))
     }
 
     /// The robot's chain.
@@ -170,13 +158,13 @@ impl Scenario {
     /// The joint positions at the taught pose (numpy, rad), placed by inverse kinematics.
     #[getter]
     fn taught_joints<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_array(py, &self.q_taught)
+        vector_array(py, &self.placement.q_taught)
     }
 
     /// The joint positions at the start (numpy, rad).
     #[getter]
     fn initial_joints<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_array(py, &self.q_initial)
+        vector_array(py, &self.placement.q_initial)
     }
 
     /// The target's pose in the world (4x4; its outline lies in its z = 0 plane).
@@ -201,7 +189,7 @@ impl Scenario {
     /// camera poses turned by 360/n degrees about it see the taught image too.
     #[getter]
     fn target_symmetry(&self) -> u32 {
-        self.symmetry
+        self.placement.target_symmetry
     }
 
     /// The target's gray level.
@@ -253,7 +241,8 @@ impl Scenario {
     fn __repr__(&self) -> String {
         format!(
             "Scenario({:?}, source={:?})",
-            self.sc.name, self.source.label
+            self.sc.name,
+            self.sc.source().label
         )
     }
 }
@@ -274,14 +263,8 @@ pub fn simulate(
         skip_frames: true,
     };
     let summary = py.detach(|| {
-        ibvs::sim::simulate(
-            &scenario.sc,
-            &scenario.source,
-            extractor.as_dyn(),
-            &opts,
-            &mut |_, _, _| {},
-        )
-        .map(|r| serde_json::to_value(r.summary()))
+        ibvs::simulate(&scenario.sc, extractor.as_dyn(), &opts, &mut |_, _, _| {})
+            .map(|r| serde_json::to_value(r.summary()))
     });
     let summary = summary.map_err(|e| errors::sim(&e))?.map_err(|e| {
         crate::errors::SimError::new_err(format!("cannot convert the summary: {e}"))

@@ -1,9 +1,9 @@
 //! `ibvs.Servo`: one servo step as a real robot runs it, a camera frame and the joint
 //! positions in, joint rates or the reason to stop out.
 //!
-//! Written on `ibvs::Servo` as the library has it today: `ibvs::sim::run::setup` gives the
-//! servo the simulator runs; the frame reaches `Servo::teach_frame` and `Servo::step`
-//! through the front end's reused frame buffer.
+//! On `ibvs::Servo`: `Servo::from_scenario` (the servo the simulator runs) or
+//! `Servo::builder`; the frame reaches `Servo::teach` and `Servo::step` through the front
+//! end's reused frame buffer, with the GIL released.
 
 use crate::arrays::{self, vector_array};
 use crate::errors::{self, arg_value};
@@ -11,7 +11,7 @@ use crate::frontend::FrontEnd;
 use crate::robot::Robot;
 use crate::scenario::Scenario;
 use ibvs::control::{CameraModel, ControlConfig, Method};
-use ibvs::servo::{Action, ServoSettings, Tick as RustTick};
+use ibvs::{Action, DepthSource, ServoSettings, Tick as RustTick};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use std::sync::Mutex;
@@ -32,24 +32,22 @@ pub struct Servo {
 }
 
 impl Servo {
-    fn make(
+    /// The front end `front_end`, or a new one on "auto" with `params`.
+    fn front_end_or(
         py: Python<'_>,
-        servo: ibvs::Servo,
         front_end: Option<Py<FrontEnd>>,
         params: ibvs::Params,
-    ) -> PyResult<Self> {
-        if servo.needs_points() {
-            return Err(crate::errors::ServoError::new_err(
-                "the points-ideal law takes the simulator's true corners, which a camera does not give: use ibvs.simulate, or the \"points\" method",
-            ));
-        }
-        let front_end = match front_end {
-            Some(f) => f,
+    ) -> PyResult<Py<FrontEnd>> {
+        match front_end {
+            Some(f) => Ok(f),
             None => Py::new(
                 py,
                 FrontEnd::with_params("auto", params, ibvs::gpu::DEFAULT_BATCH)?,
-            )?,
-        };
+            ),
+        }
+    }
+
+    fn make(servo: ibvs::Servo, front_end: Py<FrontEnd>) -> PyResult<Self> {
         let joint_names = servo
             .chain()
             .joint_names()
@@ -76,14 +74,28 @@ impl Servo {
     }
 }
 
+/// A measured depth, when given, is a positive finite number of metres.
+fn check_depth(depth: Option<f64>) -> PyResult<()> {
+    match depth {
+        Some(z) if !(z.is_finite() && z > 0.0) => Err(arg_value(
+            "depth",
+            format!("{z} m; a measured depth is finite and > 0"),
+        )),
+        _ => Ok(()),
+    }
+}
+
 #[pymethods]
 impl Servo {
     /// A servo for `robot` (its tip the camera's optical frame) with the controller's camera
     /// model `camera` = (focal, u0, v0) in pixels, the law `method` ("thesis", "tahri",
     /// "points") and its `settings` (a dict of the scenario's [control] keys: "gains",
-    /// "thresholds", ...). `front_end` defaults to FrontEnd("auto").
+    /// "thresholds", ...). `depth`: "kinematic" (the optical-axis depth to the object's plane,
+    /// at `plane_height` m over the root frame's z = 0, from the forward kinematics) or
+    /// "measured" (every teach and step takes `depth=`). `front_end` defaults to
+    /// FrontEnd("auto").
     #[new]
-    #[pyo3(signature = (robot, camera, method = "thesis", settings = None, dt = 0.1, min_object_pixels = 50, min_singular_value = 1e-3, front_end = None))]
+    #[pyo3(signature = (robot, camera, method = "thesis", settings = None, dt = 0.1, min_object_pixels = 50, min_singular_value = ibvs::servo::DEFAULT_MIN_SINGULAR_VALUE, depth = "kinematic", plane_height = 0.0, front_end = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -94,6 +106,8 @@ impl Servo {
         dt: f64,
         min_object_pixels: u64,
         min_singular_value: f64,
+        depth: &str,
+        plane_height: f64,
         front_end: Option<Py<FrontEnd>>,
     ) -> PyResult<Self> {
         let (focal, u0, v0) = camera;
@@ -139,7 +153,7 @@ impl Servo {
         );
         let control: ControlConfig = serde_json::from_value(serde_json::Value::Object(cfg))
             .map_err(|e| arg_value("settings", e.to_string()))?;
-        control.validate().map_err(|e| {
+        let law = control.law().map_err(|e| {
             crate::errors::ControlError::new_err(format!("settings: {}", ibvs::error_chain(&e)))
         })?;
         if !(dt.is_finite() && dt > 0.0) {
@@ -154,19 +168,46 @@ impl Servo {
                 format!("{min_singular_value}; must be finite and >= 0"),
             ));
         }
+        if !plane_height.is_finite() {
+            return Err(arg_value(
+                "plane_height",
+                format!("{plane_height} m is not finite"),
+            ));
+        }
+        let depth = match depth {
+            "kinematic" => DepthSource::Kinematic {
+                plane_height_m: plane_height,
+            },
+            "measured" => DepthSource::Measured,
+            other => {
+                return Err(arg_value(
+                    "depth",
+                    format!("{other:?} is not \"kinematic\" or \"measured\""),
+                ));
+            }
+        };
         let settings = ServoSettings {
             dt,
             min_object_pixels,
             min_singular_value,
+            depth,
             ..ServoSettings::default()
         };
-        let servo = ibvs::Servo::new(
-            robot.chain.clone(),
-            &control,
-            CameraModel { focal, u0, v0 },
-            settings,
-        );
-        Self::make(py, servo, front_end, ibvs::Params::default())
+        let front_end = Self::front_end_or(py, front_end, ibvs::Params::default())?;
+        let servo = ibvs::Servo::builder(robot.chain.clone(), CameraModel { focal, u0, v0 })
+            .law(law)
+            .front_end(&front_end.get().params)
+            .settings(settings)
+            .build()
+            .map_err(|e| match &e {
+                // The law's settings out of range: the `settings` argument's fault.
+                ibvs::ServoError::Control(c) => crate::errors::ControlError::new_err(format!(
+                    "settings: {}",
+                    ibvs::error_chain(c)
+                )),
+                _ => errors::servo(&e),
+            })?;
+        Self::make(servo, front_end)
     }
 
     /// The servo the simulator runs for `scenario` (its law, camera model and settings), on
@@ -178,10 +219,11 @@ impl Servo {
         scenario: &Scenario,
         front_end: Option<Py<FrontEnd>>,
     ) -> PyResult<Self> {
-        let s = py
-            .detach(|| ibvs::sim::run::setup(&scenario.sc, &scenario.source))
-            .map_err(|e| errors::sim(&e))?;
-        Self::make(py, s.servo, front_end, scenario.sc.vision)
+        let servo = py
+            .detach(|| ibvs::Servo::from_scenario(&scenario.sc))
+            .map_err(|e| errors::servo(&e))?;
+        let front_end = Self::front_end_or(py, front_end, scenario.sc.vision)?;
+        Self::make(servo, front_end)
     }
 
     /// The law's name.
@@ -215,43 +257,55 @@ impl Servo {
         self.lock().servo.desired().map(|d| vector_array(py, &d))
     }
 
-    /// Stage 1: records the desired view from `frame` (H x W uint8) taken at joints `q`.
-    /// Returns the taught thesis features (numpy) and the depth estimate there (m).
+    /// Stage 1: records the desired view from `frame` (H x W uint8) taken at joints `q`, with
+    /// the measured `depth` (m) for a servo built with depth="measured". Returns the taught
+    /// thesis features (numpy) and the depth used (m).
+    #[pyo3(signature = (frame, q, depth = None))]
     fn teach<'py>(
         &self,
         py: Python<'py>,
         frame: &Bound<'_, PyAny>,
         q: &Bound<'_, PyAny>,
+        depth: Option<f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
         let arr = arrays::frame("frame", frame)?;
         let (w, h, px) = arrays::pixels(&arr)?;
         let q = self.joints("q", q)?;
+        check_depth(depth)?;
         let front = self.front_end.get();
         let r = py.detach(|| {
             let mut st = self.lock();
             let r = front.with_extractor_here(|e, s| {
-                st.servo.teach_frame(e.as_dyn(), s.image(w, h, px), &q)
+                let img = s.image(w, h, px);
+                match depth {
+                    None => st.servo.teach(e.as_dyn(), img, &q),
+                    Some(z) => st.servo.teach_with_depth(e.as_dyn(), img, &q, z),
+                }
             });
             if r.is_ok() {
                 st.taught = Some((w, h));
             }
             r
         });
-        let (desired, depth) = r.map_err(|e| errors::servo(&e))?;
-        Ok((vector_array(py, &desired), depth))
+        let taught = r.map_err(|e| errors::servo(&e))?;
+        Ok((vector_array(py, &taught.features), taught.depth))
     }
 
-    /// One step on `frame` (H x W uint8, the taught size) taken at joints `q`: a Tick with the
-    /// joint rates to apply for dt, or the reason to stop.
+    /// One step on `frame` (H x W uint8, the taught size) taken at joints `q` (with the
+    /// measured `depth` in m for a depth="measured" servo): a Tick with the joint rates to
+    /// apply for dt, or the reason to stop.
+    #[pyo3(signature = (frame, q, depth = None))]
     fn step(
         &self,
         py: Python<'_>,
         frame: &Bound<'_, PyAny>,
         q: &Bound<'_, PyAny>,
+        depth: Option<f64>,
     ) -> PyResult<Tick> {
         let arr = arrays::frame("frame", frame)?;
         let (w, h, px) = arrays::pixels(&arr)?;
         let q = self.joints("q", q)?;
+        check_depth(depth)?;
         match self.lock().taught {
             None => {
                 return Err(crate::errors::ServoError::new_err(
@@ -271,7 +325,13 @@ impl Servo {
         let front = self.front_end.get();
         let tick = py.detach(|| {
             let mut st = self.lock();
-            front.with_extractor_here(|e, s| st.servo.step(e.as_dyn(), s.image(w, h, px), &q))
+            front.with_extractor_here(|e, s| {
+                let img = s.image(w, h, px);
+                match depth {
+                    None => st.servo.step(e.as_dyn(), img, &q),
+                    Some(z) => st.servo.step_with_depth(e.as_dyn(), img, &q, z),
+                }
+            })
         });
         Ok(Tick::from(tick))
     }
@@ -292,7 +352,7 @@ impl Servo {
 pub struct Stop {
     /// "converged", "object_lost", "corner_count", "corner_outside", "joint_limit",
     /// "singularity", "singular_interaction", "feature_undefined", "non_finite",
-    /// "control_error" or "iteration_cap".
+    /// "frame_size", "invalid_joints", "no_depth", "control_error" or "iteration_cap".
     cause: String,
     /// What happened, with the values involved.
     detail: String,
@@ -324,10 +384,16 @@ pub struct Tick {
     depth: Option<f64>,
     features: Option<[f64; 6]>,
     twist: Option<[f64; 6]>,
+    /// The number of object pixels the front end found, when it found an object.
+    #[pyo3(get)]
+    object_pixels: Option<u64>,
+    corners: Option<Vec<(f64, f64)>>,
+    mask: Option<ibvs::image::GrayImage>,
 }
 
 impl From<RustTick> for Tick {
-    fn from(t: RustTick) -> Tick {
+    fn from(mut t: RustTick) -> Tick {
+        let seen = t.seen.take();
         let (qdot, stop) = match t.action {
             Action::Move { qdot } => (Some(qdot.iter().copied().collect()), None),
             Action::Stop(s) => {
@@ -339,7 +405,14 @@ impl From<RustTick> for Tick {
             }
         };
         let law = t.law.as_ref();
+        let (object_pixels, corners, mask) = match seen {
+            Some(s) => (Some(s.moments.area()), s.corners, s.mask),
+            None => (None, None, None),
+        };
         Tick {
+            object_pixels,
+            corners,
+            mask,
             qdot,
             stop,
             iteration: t.iteration,
@@ -386,6 +459,30 @@ impl Tick {
         self.features.as_ref().map(|f| vector_array(py, f))
     }
 
+    /// The image points (N x 2, px) the point law used, in its taught order; None for the
+    /// moment laws.
+    #[getter]
+    fn corners<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray2<f64>>> {
+        self.corners.as_ref().map(|c| {
+            let rows: Vec<Vec<f64>> = c.iter().map(|&(u, v)| vec![u, v]).collect();
+            numpy::PyArray2::from_vec2(py, &rows).expect("rows of two")
+        })
+    }
+
+    /// The object mask the law used (H x W uint8, 255 object), for the laws that use one.
+    #[getter]
+    fn mask<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        use numpy::PyArrayMethods;
+        match &self.mask {
+            None => Ok(None),
+            Some(m) => {
+                let (w, h) = m.dimensions();
+                let a = PyArray1::from_slice(py, m.as_raw());
+                Ok(Some(a.reshape([h as usize, w as usize])?.into_any()))
+            }
+        }
+    }
+
     /// The camera twist (vx, vy, vz, wx, wy, wz) the law asked for (camera frame).
     #[getter]
     fn twist<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
@@ -395,10 +492,15 @@ impl Tick {
     fn __repr__(&self) -> String {
         match &self.stop {
             Some((c, _)) => format!("Tick(iteration={}, stop={c:?})", self.iteration),
-            None => format!(
-                "Tick(iteration={}, stage={:?}, error_norm={:?})",
-                self.iteration, self.stage, self.error_norm
-            ),
+            None => {
+                let py = |x: Option<String>| x.unwrap_or_else(|| "None".into());
+                format!(
+                    "Tick(iteration={}, stage={}, error_norm={})",
+                    self.iteration,
+                    py(self.stage.map(|s| s.to_string())),
+                    py(self.error_norm.map(|e| e.to_string()))
+                )
+            }
         }
     }
 }

@@ -82,3 +82,43 @@ def test_a_lost_object_is_a_stop_not_an_exception():
     tick = servo.step(np.full(sc.render(sc.taught_joints).shape, 200, np.uint8), sc.initial_joints)
     assert tick.qdot is None and tick.stop.cause == "object_lost"
     assert "iteration 0" in tick.stop.detail and tick.stage is None
+
+
+def test_the_tick_carries_the_view_the_law_used():
+    sc = ibvs.Scenario.load("task1")
+    # A fifth of the way from the taught joints to the start: the whole target is in view.
+    q = sc.taught_joints + 0.2 * (sc.initial_joints - sc.taught_joints)
+    taught, first = sc.render(sc.taught_joints, 0), sc.render(q, 1)
+    points = ibvs.Servo(sc.robot, sc.camera_model, method="points", front_end=ibvs.FrontEnd("cpu"))
+    points.teach(taught, sc.taught_joints)
+    tick = points.step(first, q)
+    assert tick.stop is None, tick.stop.detail
+    assert tick.corners.shape == (4, 2) and tick.mask.shape == first.shape
+    # The mask is the front end's, and the corners lie near the target's true projection.
+    assert np.array_equal(tick.mask, ibvs.FrontEnd("cpu").stages(first).mask)
+    truth = sc.project(q)
+    for c in tick.corners:
+        assert np.min(np.linalg.norm(truth - c, axis=1)) < 5.0
+    assert tick.object_pixels == int(np.count_nonzero(tick.mask))
+    thesis = ibvs.Servo.from_scenario(sc, front_end=ibvs.FrontEnd("cpu"))
+    thesis.teach(taught, sc.taught_joints)
+    t = thesis.step(first, q)
+    assert t.corners is None and t.mask is None and t.object_pixels > 1000
+
+
+def test_a_measured_depth_servo_takes_its_depth():
+    sc = ibvs.Scenario.load("task1")
+    servo = ibvs.Servo(sc.robot, sc.camera_model, depth="measured", front_end=ibvs.FrontEnd("cpu"))
+    taught = sc.render(sc.taught_joints)
+    with pytest.raises(ibvs.ServoError, match="measured"):
+        servo.teach(taught, sc.taught_joints)
+    with pytest.raises(ValueError, match=r"^depth: -1"):
+        servo.teach(taught, sc.taught_joints, depth=-1.0)
+    features, depth = servo.teach(taught, sc.taught_joints, depth=0.3483)
+    assert depth == 0.3483
+    first = sc.render(sc.initial_joints, 1)
+    assert servo.step(first, sc.initial_joints).stop.cause == "no_depth"
+    tick = servo.step(first, sc.initial_joints, depth=0.42)
+    assert tick.stop is None and tick.depth == 0.42
+    with pytest.raises(ValueError, match=r"^depth: "):
+        ibvs.Servo(sc.robot, sc.camera_model, depth="sonar")
