@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The Python binding's cost per frame: `ibvs.FrontEnd("cpu").moments(frame)` called from Python
 # on VGA frames against `ibvs bench --backend cpu --size 640x480` (the same fast CPU path called
-# from Rust, its median single-frame latency), both pinned to one core, alternated REPEATS times
-# in one run; the best of each side is compared (the run least disturbed by other work).
+# from Rust, its median single-frame latency, on frames drawn the same way), both pinned to one
+# core, alternated REPEATS times in one run; the best of each side is compared (the run least
+# disturbed by other work). Beside it, on the very same frames in the same process: one
+# `moments(frame)` call per frame against one `moments_batch(frames)` call for all of them (a
+# loop in Rust): the difference is what each call's crossing into Python costs.
 #
 # Usage: VENV=<venv with the ibvs package installed> benches/python_overhead.sh
 #   environment: FRAMES=200 REPEATS=5 CORE=0; IBVS_BIN=<path> times that binary instead of a
@@ -59,15 +62,31 @@ def rust_median_ms():
     report = report[0] if isinstance(report, list) else report
     return report["latency_ms"], report.get("isa")
 
+stack = np.stack(frames)
+
+def calls_and_batch_ms():
+    """Mean ms per frame: one call per frame, then one batch call for all frames."""
+    t0 = time.perf_counter()
+    for f in frames:
+        fe.moments(f)
+    t1 = time.perf_counter()
+    fe.moments_batch(stack)
+    t2 = time.perf_counter()
+    return (t1 - t0) / frames_n * 1e3, (t2 - t1) / frames_n * 1e3
+
 rows = []
 for k in range(repeats):
     rust, isa = rust_median_ms()
     py = python_median_ms()
-    rows.append((rust, py))
+    calls, batch = calls_and_batch_ms()
+    rows.append((rust, py, calls, batch))
     print(f"run {k + 1}: ibvs bench {rust:.4f} ms, Python FrontEnd.moments {py:.4f} ms "
-          f"({100 * (py / rust - 1):+.1f} %)")
-best_rust, best_py = min(r for r, _ in rows), min(p for _, p in rows)
+          f"({100 * (py / rust - 1):+.1f} %); same frames: calls {calls:.4f} ms, "
+          f"one batch {batch:.4f} ms ({100 * (calls / batch - 1):+.1f} %)")
+best = [min(r[i] for r in rows) for i in range(4)]
 print(f"{platform.processor() or platform.machine()}, core {core}, isa {isa}, {frames_n} VGA "
-      f"frames, best of {repeats}: ibvs bench {best_rust:.4f} ms/frame, Python "
-      f"{best_py:.4f} ms/frame: the binding adds {100 * (best_py / best_rust - 1):+.1f} %")
+      f"frames, best of {repeats}: ibvs bench {best[0]:.4f} ms/frame, Python "
+      f"{best[1]:.4f} ms/frame: the binding adds {100 * (best[1] / best[0] - 1):+.1f} %; "
+      f"calls {best[2]:.4f} against one batch {best[3]:.4f} ms/frame: "
+      f"{1000 * (best[2] - best[3]):+.1f} us ({100 * (best[2] / best[3] - 1):+.1f} %) per call")
 PYEOF
