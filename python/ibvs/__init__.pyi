@@ -1,10 +1,33 @@
 """Type stubs of the ibvs package (the native module ibvs._ibvs, re-exported)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "BackendError",
+    "ControlError",
+    "Error",
+    "FeatureError",
+    "FrameResult",
+    "FrontEnd",
+    "IkSolution",
+    "Robot",
+    "RobotError",
+    "Scenario",
+    "Servo",
+    "ServoError",
+    "SimError",
+    "Stages",
+    "Stop",
+    "ThesisFeatures",
+    "Tick",
+    "VisionError",
+    "__version__",
+    "simulate",
+]
 
 __version__: str
 
@@ -23,10 +46,11 @@ class ControlError(Error): ...
 class ServoError(Error): ...
 class SimError(Error): ...
 
+@final
 class ThesisFeatures:
     """The thesis' six features [xg, yg, area, alpha, sx, sy] (pixels, alpha in radians)."""
 
-    NAMES: Tuple[str, str, str, str, str, str]
+    NAMES: List[str]
     @property
     def xg(self) -> float: ...
     @property
@@ -42,6 +66,7 @@ class ThesisFeatures:
     def to_array(self) -> npt.NDArray[np.float64]: ...
     def to_dict(self) -> Dict[str, float]: ...
 
+@final
 class FrameResult:
     """Threshold and exact raw moments of one frame."""
 
@@ -68,6 +93,7 @@ class FrameResult:
     def height(self) -> int: ...
     def features(self, principal: Optional[Tuple[float, float]] = None) -> ThesisFeatures: ...
 
+@final
 class Stages:
     """Every intermediate image of one frame (uint8, H x W)."""
 
@@ -78,17 +104,18 @@ class Stages:
     binary: _Frame
     mask: _Frame
 
+@final
 class FrontEnd:
     """The vision front end; every backend gives bit-identical results."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         backend: Literal["auto", "cpu", "gpu", "reference"] = "auto",
         radius: int = 10,
         speckle_radius: int = 2,
         object: Literal["dark", "light"] = "dark",
-        batch: int = 4,
-    ) -> None: ...
+        batch: int = ...,  # 4, ibvs::gpu::DEFAULT_BATCH
+    ) -> FrontEnd: ...
     @property
     def backend(self) -> Literal["cpu", "gpu", "reference"]: ...
     @property
@@ -103,6 +130,7 @@ class FrontEnd:
     def moments_batch(self, frames: npt.NDArray[np.uint8]) -> List[FrameResult]: ...
     def stages(self, frame: _Frame) -> Stages: ...
 
+@final
 class IkSolution:
     @property
     def q(self) -> npt.NDArray[np.float64]: ...
@@ -110,6 +138,7 @@ class IkSolution:
     rotation_residual: float
     iterations: int
 
+@final
 class Robot:
     """A kinematic chain from root to tip of a URDF."""
 
@@ -135,6 +164,7 @@ class Robot:
     ) -> npt.NDArray[np.float64]: ...
     def ik(self, pose: npt.ArrayLike, seed: Optional[_Joints] = None) -> IkSolution: ...
 
+@final
 class Scenario:
     """A validated scenario with its robot placed."""
 
@@ -185,10 +215,12 @@ class Scenario:
     def project(self, q: _Joints) -> npt.NDArray[np.float64]: ...
     def render(self, q: _Joints, index: int = 0) -> _Frame: ...
 
+@final
 class Stop:
     cause: str
     detail: str
 
+@final
 class Tick:
     @property
     def qdot(self) -> Optional[npt.NDArray[np.float64]]: ...
@@ -210,20 +242,21 @@ class Tick:
     @property
     def mask(self) -> Optional[_Frame]: ...
 
+@final
 class Servo:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         robot: Robot,
         camera: Tuple[float, float, float],
         method: Literal["thesis", "tahri", "points"] = "thesis",
         settings: Optional[Mapping[str, Any]] = None,
         dt: float = 0.1,
         min_object_pixels: int = 50,
-        min_singular_value: float = 1e-6,
+        min_singular_value: float = ...,  # 1e-6, ibvs::servo::DEFAULT_MIN_SINGULAR_VALUE
         depth: Literal["kinematic", "measured"] = "kinematic",
         plane_height: float = 0.0,
         front_end: Optional[FrontEnd] = None,
-    ) -> None: ...
+    ) -> Servo: ...
     @staticmethod
     def from_scenario(scenario: Scenario, front_end: Optional[FrontEnd] = None) -> Servo: ...
     @property

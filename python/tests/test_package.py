@@ -2,6 +2,8 @@
 
 import ast
 import pathlib
+import subprocess
+import sys
 
 import ibvs
 import ibvs._ibvs as native
@@ -29,7 +31,7 @@ def test_stubs_match_the_module():
     for cls, stubbed in members.items():
         real = {n for n in dir(getattr(native, cls)) if not n.startswith("_")}
         real -= set(dir(Exception)) if issubclass(getattr(native, cls), BaseException) else set()
-        stubbed.discard("__init__")
+        stubbed.discard("__new__")
         assert stubbed == real, cls
 
 
@@ -40,3 +42,14 @@ def test_py_typed_ships():
 def test_the_module_is_built_for_the_stable_abi():
     # One wheel for CPython >= 3.9: the extension is abi3 (`_ibvs.abi3.so`), not 3.x-specific.
     assert pathlib.Path(native.__file__).name.startswith("_ibvs.abi3."), native.__file__
+
+
+def test_stubtest_finds_the_stubs_consistent_with_the_module():
+    """mypy's stubtest: every stubbed signature, default and attribute as at runtime."""
+    try:
+        import mypy  # noqa: F401
+    except ImportError:
+        raise AssertionError("mypy is needed (pip install mypy, or ./python[test])") from None
+    r = subprocess.run([sys.executable, "-m", "mypy.stubtest", "ibvs"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
