@@ -6,6 +6,7 @@
 //! returns everything in memory; `ibvs::report::output` (feature `plots`) writes it to disk (summary, log, frames, plots).
 
 mod error;
+mod exact;
 pub mod pictures;
 mod pose;
 pub mod render;

@@ -83,7 +83,7 @@ pub struct CameraSpec {
     /// Focal length (pixels).
     pub focal: f64,
     /// Principal point `(u0, v0)` (pixels); default the image centre `((W-1)/2, (H-1)/2)`.
-    #[serde(default, deserialize_with = "exact::option")]
+    #[serde(default, deserialize_with = "super::exact::option")]
     pub principal_point: Option<[f64; 2]>,
 }
 
@@ -107,7 +107,7 @@ pub struct ModelSpec {
     /// Believed focal length = true focal length x this (1.05 is a +5 % error).
     pub focal_scale: f64,
     /// Believed principal point = true one + this (pixels).
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "super::exact::array")]
     pub principal_point_offset: [f64; 2],
 }
 
@@ -150,10 +150,10 @@ fn default_tip() -> String {
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
     /// Position (m).
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "super::exact::array")]
     pub position: [f64; 3],
     /// Roll, pitch, yaw (degrees).
-    #[serde(default, deserialize_with = "exact::array")]
+    #[serde(default, deserialize_with = "super::exact::array")]
     pub rpy_deg: [f64; 3],
 }
 
@@ -232,7 +232,7 @@ pub enum Illumination {
         /// Gain at the spot's centre.
         peak: f64,
         /// Spot centre `(u, v)` in pixels.
-        #[serde(deserialize_with = "exact::array")]
+        #[serde(deserialize_with = "super::exact::array")]
         center: [f64; 2],
         /// Standard deviation of the spot (pixels).
         radius: f64,
@@ -256,7 +256,7 @@ pub struct SpeckleSpec {
 #[serde(deny_unknown_fields)]
 pub struct OccluderSpec {
     /// Vertices in the world frame (m), at least 3, coplanar.
-    #[serde(deserialize_with = "exact::arrays")]
+    #[serde(deserialize_with = "super::exact::arrays")]
     pub vertices: Vec<[f64; 3]>,
     /// Gray level.
     pub gray: u8,
@@ -306,62 +306,6 @@ pub struct SimSpec {
 
 fn default_supersample() -> u32 {
     8
-}
-
-/// Fixed-size arrays read with their length checked: serde's own `[f64; N]` ignores elements
-/// past the N-th (`position = [0, 0, 0.35, 1]` would pass as `[0, 0, 0.35]`).
-pub(crate) mod exact {
-    use serde::de::{self, Deserialize, Deserializer, SeqAccess, Visitor};
-    use std::fmt;
-
-    /// `[f64; N]` that refuses any other number of elements.
-    struct Exact<const N: usize>([f64; N]);
-
-    impl<'de, const N: usize> Deserialize<'de> for Exact<N> {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            struct V<const N: usize>;
-            impl<'de, const N: usize> Visitor<'de> for V<N> {
-                type Value = Exact<N>;
-                fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                    write!(f, "an array of exactly {N} numbers")
-                }
-                fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Exact<N>, A::Error> {
-                    let mut out = [0.0; N];
-                    let mut count = 0usize;
-                    while let Some(x) = seq.next_element::<f64>()? {
-                        if let Some(slot) = out.get_mut(count) {
-                            *slot = x;
-                        }
-                        count += 1;
-                    }
-                    if count != N {
-                        return Err(de::Error::invalid_length(count, &self));
-                    }
-                    Ok(Exact(out))
-                }
-            }
-            d.deserialize_seq(V::<N>)
-        }
-    }
-
-    /// An `[f64; N]` field.
-    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
-        Exact::<N>::deserialize(d).map(|e| e.0)
-    }
-
-    /// An optional `[f64; N]` field.
-    pub fn option<'de, D: Deserializer<'de>, const N: usize>(
-        d: D,
-    ) -> Result<Option<[f64; N]>, D::Error> {
-        Option::<Exact<N>>::deserialize(d).map(|o| o.map(|e| e.0))
-    }
-
-    /// A list of `[f64; N]`.
-    pub fn arrays<'de, D: Deserializer<'de>, const N: usize>(
-        d: D,
-    ) -> Result<Vec<[f64; N]>, D::Error> {
-        Vec::<Exact<N>>::deserialize(d).map(|v| v.into_iter().map(|e| e.0).collect())
-    }
 }
 
 /// The fixed-size arrays of a scenario: dotted key (`[]` for every element of a list) and the

@@ -41,7 +41,7 @@ pub enum Shape {
     /// A simple polygon, vertices in order (either direction).
     Polygon {
         /// Vertices `[x, y]` (m), at least 3.
-        #[serde(deserialize_with = "super::scenario::exact::arrays")]
+        #[serde(deserialize_with = "super::exact::arrays")]
         vertices: Vec<[f64; 2]>,
     },
 }

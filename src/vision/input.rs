@@ -114,7 +114,11 @@ fn recognise(head: &[u8], name: &str) -> Result<ImageFormat, LoadError> {
                 reason: format!(
                     "it is {}, and this build of ibvs reads only {built} (cargo features `jpeg`, \
                      `tiff`, `bmp` add the others)",
-                    f.extensions_str().first().copied().unwrap_or("?").to_uppercase()
+                    f.extensions_str()
+                        .first()
+                        .copied()
+                        .unwrap_or("?")
+                        .to_uppercase()
                 ),
             })
         }
