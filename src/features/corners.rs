@@ -578,6 +578,7 @@ pub fn fit_polygon(mask: &GrayImage, n: usize, params: &FitParams) -> Result<Vec
 /// The object's corners (pixel coordinates, contour order): [`polygon_corners`] with the
 /// tolerance `tol` (px) and the default rounding; an empty list when the object is not a
 /// polygon or the mask is empty.
+#[cfg(test)]
 pub fn detect_corners(mask: &GrayImage, tol: f64) -> Vec<Pt> {
     let params = FitParams {
         tolerance_px: tol,

@@ -6,7 +6,7 @@
 //! - [`points`]: image points.
 //! - [`polygon`]: exact moments of polygons (tests, renderer).
 
-pub mod corners;
+pub(crate) mod corners;
 mod error;
 pub mod interaction;
 mod jet;

@@ -13,7 +13,7 @@
 //!
 //! The public surface is [`GpuContext`] (an adapter, or the caller's own device),
 //! [`GpuExtractor`] (batches of frames in, results out, or frames already on the device through
-//! [`DeviceBatch`]), [`Params`] (the uniform block the shaders read) and [`GpuError`].
+//! [`DeviceBatch`]), [`GpuParams`] (the uniform block the shaders read) and [`GpuError`].
 
 /// The WGSL source of `shaders/$file` with `shaders/params.wgsl` (the one `struct Params`)
 /// prepended.

@@ -16,7 +16,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The command a run's output folder belongs to (its marker names it).
-pub const COMMAND: &str = "run";
+pub(crate) const COMMAND: &str = "run";
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> SimError {
     SimError::Output {
@@ -59,7 +59,7 @@ pub fn write_prepared(
 }
 
 /// Writes every output file into an existing folder.
-pub fn write_all(
+pub(crate) fn write_all(
     result: &RunResult,
     dir: &Path,
     pictures: &report::ReportOptions,
@@ -78,7 +78,7 @@ pub fn write_all(
 }
 
 /// The CSV header for a log with `n` joints.
-pub fn csv_header(n: usize) -> String {
+pub(crate) fn csv_header(n: usize) -> String {
     let mut h: Vec<String> = [
         "iteration",
         "time_s",

@@ -13,11 +13,12 @@ pub mod render;
 pub mod run;
 pub mod scenario;
 mod setup;
-pub mod target;
+pub(crate) mod target;
 
 pub use error::SimError;
-pub use pose::{PoseError, equivalent_taught_poses, pose_error, pose_error_nearest};
+pub use pose::{PoseError, pose_error, pose_error_nearest};
 pub use render::{Frame, Scene, render};
-pub use run::{RunOptions, RunResult, StopReason, simulate};
+pub use run::{RunOptions, RunResult, simulate};
 pub use scenario::{BUILTIN, MAX_SCENARIO_BYTES, Scenario};
 pub use setup::Placement;
+pub use target::{outline, rotational_symmetry, signed_area};

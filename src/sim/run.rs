@@ -31,7 +31,7 @@ pub struct RunOptions {
 }
 
 /// Why the loop stopped, and a sentence saying what happened.
-pub type StopReason = Stop;
+pub(crate) type StopReason = Stop;
 
 /// One iteration of the loop.
 #[derive(Debug, Clone, Serialize)]

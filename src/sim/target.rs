@@ -58,8 +58,8 @@ const ARC_SEGMENTS: usize = 96;
 ///
 /// ```
 /// use ibvs::sim::scenario::Shape;
-/// let r = ibvs::sim::target::outline(&Shape::Rectangle { width: 0.2, height: 0.1 });
-/// assert!((ibvs::sim::target::signed_area(&r) - 0.02).abs() < 1e-15);
+/// let r = ibvs::sim::outline(&Shape::Rectangle { width: 0.2, height: 0.1 });
+/// assert!((ibvs::sim::signed_area(&r) - 0.02).abs() < 1e-15);
 /// ```
 pub fn outline(shape: &Shape) -> Vec<Point2<f64>> {
     let mut pts = match shape {
@@ -127,7 +127,7 @@ pub fn outline(shape: &Shape) -> Vec<Point2<f64>> {
 ///
 /// ```
 /// use ibvs::sim::scenario::Shape;
-/// use ibvs::sim::target::{outline, rotational_symmetry};
+/// use ibvs::sim::{outline, rotational_symmetry};
 /// assert_eq!(rotational_symmetry(&outline(&Shape::Rectangle { width: 0.2, height: 0.1 })), 2);
 /// assert_eq!(rotational_symmetry(&outline(&Shape::Rectangle { width: 0.1, height: 0.1 })), 4);
 /// ```

@@ -304,7 +304,7 @@ pub fn clip_to_box(p: &[[f64; 2]], x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<[f
 
 /// Fraction of the target's image area that lies inside the image (pixel centres span
 /// `0..W-1`, so the image covers `[-0.5, W-0.5] x [-0.5, H-0.5]`).
-pub fn visible_fraction(
+pub(crate) fn visible_fraction(
     scene: &StudyScene,
     camera_in_target: &Isometry3<f64>,
 ) -> Result<f64, String> {

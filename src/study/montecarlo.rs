@@ -95,12 +95,12 @@ pub trait TrialRunner: Sync {
 }
 
 /// The replayable scenario file of a failed run: `failed/<method>-<trial>.toml` in the report.
-pub fn replay_file(method: Method, trial: usize) -> String {
+pub(crate) fn replay_file(method: Method, trial: usize) -> String {
     format!("failed/{}-{trial}.toml", method.name())
 }
 
 /// The first failed run of every method and failure category: `(method, category, trial)`.
-pub fn failure_examples(r: &StudyReport) -> Vec<(Method, String, usize)> {
+pub(crate) fn failure_examples(r: &StudyReport) -> Vec<(Method, String, usize)> {
     let mut out: Vec<(Method, String, usize)> = Vec::new();
     for &m in &r.config.methods {
         for t in &r.trials {

@@ -135,7 +135,7 @@ fn outcome(r: Result<RunResult, (Category, String)>) -> Outcome {
 /// A start is admitted only when every joint is at least this far from its limits (rad): a
 /// start closer to a limit is outside the arm's comfortable workspace, and any law stops there
 /// within a few iterations.
-pub const MIN_LIMIT_MARGIN: f64 = 15.0 * std::f64::consts::PI / 180.0;
+pub(crate) const MIN_LIMIT_MARGIN: f64 = 15.0 * std::f64::consts::PI / 180.0;
 
 /// ... and when the smallest singular value of the arm's Jacobian is at least this (m or rad
 /// per rad; the loop stops below 1e-3).
