@@ -838,3 +838,48 @@ fn date_core_converges_with_the_thesis_sequencer() {
     );
     assert!(dt < 5e-3 && dr < 1.0, "pose error {dt} m {dr} deg");
 }
+
+/// A servo taught on one frame size refuses another (it would compare features of different
+/// images: a 4000x3000 frame gave joint rates 40 times too large), and joint values that are not
+/// one finite value per joint stop it with their own cause, not as a non-finite value.
+#[test]
+fn a_servo_refuses_another_frame_size_and_wrong_joints_by_their_own_causes() {
+    use ibvs::{FastExtractor, Scenario, Servo, StopCause};
+    let sc = Scenario::load("task1").unwrap();
+    let chain = sc.chain().unwrap();
+    let placement = sc.place(&chain).unwrap();
+    let scene = ibvs::sim::Scene::from_scenario(&sc);
+    let frame = |q: &[f64]| ibvs::sim::render(&scene, &chain.fk(q).unwrap(), 0).image;
+    let mut servo = Servo::from_scenario(&sc).unwrap();
+    let mut front = FastExtractor::with_params(sc.vision);
+    let taught = frame(&placement.q_taught);
+    servo
+        .teach(&mut front, &taught, &placement.q_taught)
+        .unwrap();
+    let start = frame(&placement.q_initial);
+    // The right size moves.
+    let tick = servo.step(&mut front, &start, &placement.q_initial);
+    assert!(tick.stop().is_none(), "{:?}", tick.stop());
+    for (w, h) in [(320, 240), (1280, 960), (4000, 3000)] {
+        let other =
+            ibvs::image::imageops::resize(&start, w, h, ibvs::image::imageops::FilterType::Nearest);
+        let tick = servo.step(&mut front, &other, &placement.q_initial);
+        let stop = tick.stop().expect("a frame of another size stops");
+        assert_eq!(stop.cause, StopCause::FrameSize, "{}", stop.detail);
+        assert!(stop.detail.contains(&format!("{w}x{h}")), "{}", stop.detail);
+    }
+    for n in [0usize, 1, 5, 7, 100] {
+        let q = vec![0.1; n];
+        let stop = servo.step(&mut front, &start, &q).stop().cloned().unwrap();
+        assert_eq!(stop.cause, StopCause::InvalidJoints, "{}", stop.detail);
+        assert!(
+            stop.detail.contains(&format!("{n} joint values")),
+            "{}",
+            stop.detail
+        );
+    }
+    let mut q = placement.q_initial.clone();
+    q[2] = f64::NAN;
+    let stop = servo.step(&mut front, &start, &q).stop().cloned().unwrap();
+    assert_eq!(stop.cause, StopCause::InvalidJoints, "{}", stop.detail);
+}

@@ -5,7 +5,8 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 /// Camera pose error against the taught pose, or against the nearest pose that sees the same
-/// image because the target has rotational symmetry (see [`equivalent_taught_poses`]).
+/// image because the target has rotational symmetry (every turn of the symmetry about the
+/// target's normal).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PoseError {
     /// Distance between the camera origins (m).

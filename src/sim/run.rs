@@ -4,7 +4,7 @@
 //! there is processed and the law records `s_d`. Then every iteration renders the frame at the
 //! robot's current pose, runs the front end, builds the controller's [`Observation`](crate::control::Observation) (its camera
 //! model, the eq. 3.54 depth estimate), steps the law, turns the camera twist into joint rates by
-//! resolved-rate control and integrates them over `dt`. The loop stops with a [`StopReason`].
+//! resolved-rate control and integrates them over `dt`. The loop stops with a [`Stop`].
 //!
 //! [`simulate`] returns everything in memory; `report::output` (feature `plots`) writes it.
 

@@ -118,7 +118,7 @@ pub(crate) fn failure_examples(r: &StudyReport) -> Vec<(Method, String, usize)> 
     out
 }
 
-/// Writes the scenario file of every failed run ([`replay_file`]) that the runner can replay.
+/// Writes the scenario file of every failed run (`failed/<method>-<trial>.toml`) that the runner can replay.
 /// Returns how many were written.
 pub fn write_replays(
     r: &StudyReport,
