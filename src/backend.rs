@@ -44,6 +44,8 @@ pub struct Opened {
     pub extractor: Box<dyn FeatureExtractor>,
     /// A one-line notice for the user (e.g. the CPU fallback), if any.
     pub notice: Option<String>,
+    /// The kind that was opened: what `auto` chose (`Cpu` or `Gpu`), never `Auto`.
+    pub kind: BackendKind,
 }
 
 /// Opens a backend for the given front-end parameters.
@@ -59,12 +61,14 @@ pub fn open(kind: BackendKind, params: Params) -> Result<Opened, BackendError> {
         BackendKind::Auto => Ok(Opened {
             extractor: Box::new(FastExtractor::with_params(params)),
             notice: None,
+            kind: BackendKind::Cpu,
         }),
         #[cfg(feature = "gpu")]
         BackendKind::Auto => {
             let fallback = |why: String| Opened {
                 extractor: Box::new(FastExtractor::with_params(params)),
                 notice: Some(format!("{why}: using the CPU")),
+                kind: BackendKind::Cpu,
             };
             match auto_gpu() {
                 Err(why) => Ok(fallback(why)),
@@ -75,10 +79,12 @@ pub fn open(kind: BackendKind, params: Params) -> Result<Opened, BackendError> {
         BackendKind::Cpu => Ok(Opened {
             extractor: Box::new(FastExtractor::with_params(params)),
             notice: None,
+            kind: BackendKind::Cpu,
         }),
         BackendKind::Reference => Ok(Opened {
             extractor: Box::new(ReferenceExtractor { params }),
             notice: None,
+            kind: BackendKind::Reference,
         }),
         #[cfg(feature = "gpu")]
         BackendKind::Gpu => Ok(open_gpu(GpuContext::from_env()?, params)?),
@@ -111,5 +117,6 @@ fn open_gpu(ctx: GpuContext, params: Params) -> Result<Opened, GpuError> {
     Ok(Opened {
         extractor: Box::new(extractor),
         notice: Some(notice),
+        kind: BackendKind::Gpu,
     })
 }

@@ -166,15 +166,6 @@ fn write_line(out: &mut impl Write, line: &Line) -> anyhow::Result<()> {
         .map_err(super::stdout_error)
 }
 
-/// The backend kind that opened `name` (for the pool's workers, after `auto` has chosen).
-fn kind_of(name: &str) -> BackendKind {
-    match name {
-        "gpu" => BackendKind::Gpu,
-        "cpu-reference" => BackendKind::Reference,
-        _ => BackendKind::Cpu,
-    }
-}
-
 /// Standard input as a [`FrameFile`] when it is a regular file of raw frames.
 #[cfg(unix)]
 fn stdin_frames(
@@ -229,7 +220,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(n) = &opened.notice {
         errln!("{n}");
     }
-    let kind = kind_of(opened.extractor.name());
+    let kind = opened.kind;
     let threads = match args.threads {
         Some(n) => {
             if n.get() > MAX_THREADS {
