@@ -68,7 +68,7 @@ impl Default for ServoSettings {
 impl ServoSettings {
     /// Range-checks every value; the error names the setting.
     pub fn validate(&self) -> Result<(), ServoError> {
-        let bad = |name: &'static str, value: String, reason: &'static str| {
+        let bad = |name: &'static str, value: String, reason: String| {
             Err(ServoError::Setting {
                 name,
                 value,
@@ -76,20 +76,23 @@ impl ServoSettings {
             })
         };
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 10.0) {
-            return bad("dt", self.dt.to_string(), "must be in (0, 10] s");
+            return bad("dt", self.dt.to_string(), "must be in (0, 10] s".into());
         }
         if self.min_object_pixels < crate::control::MIN_OBJECT_PIXELS_FLOOR {
             return bad(
                 "min_object_pixels",
                 self.min_object_pixels.to_string(),
-                "must be at least 3 pixels",
+                format!(
+                    "must be at least {} pixels",
+                    crate::control::MIN_OBJECT_PIXELS_FLOOR
+                ),
             );
         }
         if !(self.min_singular_value.is_finite() && self.min_singular_value >= 0.0) {
             return bad(
                 "min_singular_value",
                 self.min_singular_value.to_string(),
-                "must be finite and >= 0",
+                "must be finite and >= 0".into(),
             );
         }
         if let DepthSource::Kinematic { plane_height_m } = self.depth
@@ -98,7 +101,7 @@ impl ServoSettings {
             return bad(
                 "depth.plane_height_m",
                 plane_height_m.to_string(),
-                "must be finite",
+                "must be finite".into(),
             );
         }
         Ok(self.rate.check()?)

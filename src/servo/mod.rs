@@ -78,7 +78,7 @@ pub enum ServoError {
         /// The value given.
         value: String,
         /// What is wrong with it.
-        reason: &'static str,
+        reason: String,
     },
     /// A depth the caller gave is not a positive finite number, or none was given to a servo
     /// whose depth is measured.
